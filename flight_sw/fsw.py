@@ -91,6 +91,7 @@ class FlightSoftware:
         self._good = np.zeros(SensorData.SIZE)
         self._have_good = False
         self._bad_run = 0
+        self._at_rest_s = 0.0
         self.faults: Counter = Counter()
         # command state
         self._cmd = np.zeros(7)
@@ -190,7 +191,7 @@ class FlightSoftware:
         mode = self.modes.update(
             t, altitude_m=h, sensors_ok=sensors_ok, has_plan=self.store.has_plan, plan_lost=plan_lost,
             ignite=ok and ctl.terminal_entry(s),
-            touchdown=ok and h <= self.params.modes.touchdown_altitude_m,
+            touchdown=self._landed(ok, s),
             entry_timed_out=t >= self.params.guidance.entry_timeout_s)
         cmd = self._cmd
         if not ok:
@@ -216,6 +217,18 @@ class FlightSoftware:
                 else:
                     self.faults["control-nonfinite"] += 1
         self._cmd_obj = ActuatorCommand(t, max(0.0, cmd[0]), cmd[1], cmd[2], (cmd[3], cmd[4], cmd[5], cmd[6]))
+
+    def _landed(self, ok: bool, s) -> bool:
+        """Landed: at rest (``|v| <= landed_speed_m_s``) with the navigated altitude at most
+        ``touchdown_altitude_m``, for ``landed_confirm_s`` in a row.  Descending onto the pad is never "at
+        rest", so a biased altitude cannot cut the engine in the air."""
+        mp = self.params.modes
+        if ok and s[S_R] <= mp.touchdown_altitude_m and (
+                s[S_V] * s[S_V] + s[S_V + 1] * s[S_V + 1] + s[S_V + 2] * s[S_V + 2]) <= mp.landed_speed_m_s ** 2:
+            self._at_rest_s += self.tick_s
+        else:
+            self._at_rest_s = 0.0
+        return self._at_rest_s >= mp.landed_confirm_s - 1e-9
 
     def _safe_thrust(self, s) -> np.ndarray:
         """Safe-mode law: ``T_I = m (g e1 + k (v_safe - v))`` with ``v_safe = [-v_descent, 0, 0]``, capped at

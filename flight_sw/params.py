@@ -143,13 +143,17 @@ class SensorParams:
 
 @dataclass(frozen=True)
 class ModeParams:
-    touchdown_altitude_m: float = 0.2    # CG altitude of touchdown (engine off below)
+    touchdown_altitude_m: float = 5.0    # landed: navigated CG altitude at most this (covers the nav error) ...
+    landed_speed_m_s: float = 0.3        # ... and |v| at most this ...
+    landed_confirm_s: float = 0.5        # ... for this long (then engine off, latched)
     plan_grace_s: float = 1.0            # a plan that ended this long ago (not in terminal) is "lost"
     safe_descent_speed_m_s: float = 5.0  # safe mode: body vertical, descend at this speed
     safe_speed_gain_per_s: float = 0.5
 
     def validate(self):
         _require(self.touchdown_altitude_m >= 0, "touchdown_altitude_m: must be >= 0")
+        _require(self.landed_speed_m_s > 0, "landed_speed_m_s: must be > 0")
+        _require(self.landed_confirm_s >= 0, "landed_confirm_s: must be >= 0")
         _require(self.plan_grace_s >= 0, "plan_grace_s: must be >= 0")
         _require(self.safe_descent_speed_m_s >= 0 and self.safe_speed_gain_per_s > 0,
                  "safe_descent_speed_m_s >= 0 and safe_speed_gain_per_s > 0 required")

@@ -142,6 +142,29 @@ def test_terminal_mode_below_its_altitude():
     assert [tr["to"] for tr in f.modes.log()] == ["powered_descent", "terminal"]
 
 
+def test_landed_only_when_at_rest_near_the_pad():
+    """A biased navigated altitude at or below 0 while still descending must not cut the engine; at rest
+    near the pad for landed_confirm_s it does (engine off, latched)."""
+    f, g, clk = make()
+    fly(f, 10)
+    fly(f, 5, make_sensor=lambda t: sensor(t=t, h=450.0, v=(-150.0, 0.0, 10.0), m=8000.0))
+    assert f.mode == Mode.TERMINAL
+    cmds = fly(f, 200, make_sensor=lambda t: sensor(t=t, h=-2.0, v=(-1.5, 0.0, 0.0), m=7000.0))
+    assert f.mode == Mode.TERMINAL and cmds[-1].thrust_n > 0.0
+    mp = f.params.modes
+    n_confirm = round(mp.landed_confirm_s / f.tick_s)
+    rest = lambda t: sensor(t=t, h=mp.touchdown_altitude_m - 1.0, v=(-0.05, 0.0, 0.01), m=7000.0)
+    fly(f, n_confirm - 2, make_sensor=rest)                    # at rest, not yet confirmed ...
+    fly(f, 1, make_sensor=lambda t: sensor(t=t, h=1.0, v=(-1.5, 0.0, 0.0), m=7000.0))   # ... moving again
+    fly(f, n_confirm - 1, make_sensor=rest)
+    assert f.mode == Mode.TERMINAL
+    cmds = fly(f, 1, make_sensor=rest)
+    assert f.mode == Mode.TOUCHDOWN and cmds[-1].thrust_n == 0.0
+    assert f.modes.log()[-1]["reason"].startswith("landed")
+    fly(f, 10, make_sensor=lambda t: sensor(t=t, h=50.0, v=(-1.5, 0.0, 0.0), m=7000.0))
+    assert f.mode == Mode.TOUCHDOWN                             # latched
+
+
 @pytest.mark.parametrize("rate", [500.0, 1000.0])
 def test_fast_control_rates(rate):
     p = load_fsw()
