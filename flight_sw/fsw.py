@@ -60,7 +60,7 @@ class FlightSoftware:
     """All flight-software objects of one vehicle (module docstring)."""
 
     def __init__(self, params: FswParams | None = None, control=None, gains=None, vehicle=None, env=None,
-                 solver=None, clock: Callable[[], float] = time.perf_counter):
+                 solver=None, clock: Callable[[], float] = time.perf_counter, fallback_solver=None):
         self.params = params or load_fsw()
         self.control = control or load_control()
         self.gains = gains or load_gains(control=self.control)
@@ -79,6 +79,8 @@ class FlightSoftware:
         self.controller.warm_up()
         self.store = PlanStore(self.problem, p.acceptance, capacity=max(64, self.problem.K))
         self.worker = GuidanceWorker(solver, g, sp.guidance_budget_s, self.store, clock)
+        self._fallback_solver = fallback_solver     # built on first need (initial plan rejected) if None
+        self.fallback_requests = 0
         self.modes = ModeManager(self.control.terminal.enabled, self.control.terminal.altitude_m)
         self.telemetry = tm.Telemetry(p.telemetry.capacity)
         self.scheduler = Scheduler(sp.base_rate_hz, clock)
@@ -122,10 +124,37 @@ class FlightSoftware:
         info = self.worker.request(self.t_s, self._good[1:15], latency_s=g.initial_latency_s,
                                    budget_s=g.initial_budget_s)
         self._note_guidance(info)
+        if info is not None and not info.accepted and g.fallback_case:
+            fb = self._fallback_request(self._good[1:15])
+            if fb is not None:
+                if not fb.accepted:
+                    fb.reason = f"{info.reason}; fallback {g.fallback_case}: {fb.reason}"
+                info = fb
         self.store.poll(self.t_s)
         if info is not None and not info.accepted:
             # no plan before the burn: the defined response is the safe law from the first tick
             self.modes.to(self.t_s, Mode.SAFE, f"initial plan rejected ({info.reason})")
+
+    def _fallback_request(self, x_now):
+        """The initial request solved again by the backup case (``guidance.fallback_case``), off the flight
+        loop like the first one; its plan goes through the same acceptance checks."""
+        g = self.params.guidance
+        self.fallback_requests += 1
+        try:
+            if self._fallback_solver is None:
+                pr = self.problem
+                self._fallback_solver = make_guidance(g.fallback_case, pr.K, g.aero_aware, scenario=pr.scenario,
+                                                      vehicle=pr.vehicle, env=pr.env)[1]
+            worker = GuidanceWorker(self._fallback_solver, g, self.params.scheduler.guidance_budget_s, self.store,
+                                    self.clock)
+            info = worker.request(self.t_s, x_now, latency_s=g.initial_latency_s, budget_s=g.initial_budget_s)
+        except Exception as exc:              # noqa: BLE001 -- no exception escapes the flight software
+            self.faults[f"fallback-error: {type(exc).__name__}"] += 1
+            return None
+        if info is not None:
+            self.events.append({"t_s": info.request_t_s, "event": "fallback-guidance", "case": g.fallback_case})
+            self._note_guidance(info)
+        return info
 
     def step(self, sensor) -> ActuatorCommand:
         """One base tick: run the due tasks on ``sensor``; return the actuator command of this tick."""
@@ -308,6 +337,7 @@ class FlightSoftware:
             "mode": self.modes.mode.label,
             "transitions": self.modes.log(),
             "guidance_requests": self.worker.requests,
+            "guidance_fallback_requests": self.fallback_requests,
             "guidance_updates": self.store.activated,
             "guidance_accepted": self.store.accepted,
             "guidance_rejected": self.store.rejected,

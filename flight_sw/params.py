@@ -71,6 +71,9 @@ class GuidanceParams:
     # time -- deterministic, for Monte Carlo campaigns and regression runs on a target of known worst case
     budget_mode: str = "wall"
     entry_timeout_s: float = 12.0        # no plan this long after the start: safe mode
+    # backup guidance of the initial plan: when the first plan of `case` is rejected (there is no previous
+    # plan to keep), the same request is solved once with this case ("" = none: straight to safe mode)
+    fallback_case: str = ""
     # On-board tuning of the state-triggered AoA constraint (Eq. 10) for the fin-stabilised vehicle; 0 keeps
     # the scenario's value (the paper's Q_max = 40 kPa, alpha_max = 5 deg)
     stc_q_max_pa: float = 0.0
@@ -89,6 +92,12 @@ class GuidanceParams:
         _require(self.initial_budget_s > 0, "initial_budget_s: must be > 0")
         _require(self.no_replan_last_s >= 0, "no_replan_last_s: must be >= 0")
         _require(self.entry_timeout_s > 0, "entry_timeout_s: must be > 0")
+        if self.fallback_case:
+            from gnc.guidance.cases import get_case
+            try:
+                get_case(self.fallback_case)
+            except ValueError as exc:
+                _require(False, f"fallback_case: {exc}")
         _require(self.stc_q_max_pa >= 0, "stc_q_max_pa: must be >= 0 (0: the scenario's value)")
         _require(0 <= self.stc_alpha_max_deg < 180, "stc_alpha_max_deg: must be in [0, 180) (0: the scenario's)")
 

@@ -15,10 +15,12 @@ from fsw_doubles import FakeClock, FakeGuidance, fsw_params, sensor
 from gnc.interfaces import ActuatorCommand, SensorData
 
 
-def make(script=(), compute_s=0.5, params=None):
+def make(script=(), compute_s=0.5, params=None, fallback="raise"):
+    """FSW on guidance doubles; the backup guidance of the initial plan answers ``fallback`` every time."""
     clk = FakeClock()
     g = FakeGuidance(clk, compute_s=compute_s, script=script)
-    f = FlightSoftware(params or fsw_params(), solver=g, clock=clk)
+    f = FlightSoftware(params or fsw_params(), solver=g, clock=clk,
+                       fallback_solver=FakeGuidance(clk, compute_s=compute_s, default=fallback))
     return f, g, clk
 
 
@@ -67,7 +69,24 @@ def test_no_initial_plan_is_safe_from_the_first_tick():
     g.default = "raise"
     cmds = fly(f, 700)
     assert f.mode == Mode.SAFE and "initial plan rejected" in f.modes.safe_reason
+    assert "fallback" in f.modes.safe_reason and f.fallback_requests == 1
     assert cmds[-1].thrust_n > 0                             # safe law still flies the vehicle
+
+
+def test_a_rejected_initial_plan_is_solved_again_by_the_backup_case():
+    f, g, clk = make(script=["not-converged"], fallback="ok")
+    fly(f, 1)
+    assert f.mode == Mode.POWERED_DESCENT and f.store.activated == 1 and f.fallback_requests == 1
+    assert f.store.rejections == {"not-converged": 1}
+    assert [e["event"] for e in f.events[:3]] == ["plan-rejected", "fallback-guidance", "plan-accepted"]
+    fly(f, 1100)                                              # re-plans: the primary case, warm-started
+    assert len(g.calls) >= 2 and g.calls[-1].warm and f.fallback_requests == 1
+
+
+def test_without_a_backup_case_a_rejected_initial_plan_is_safe():
+    f, g, clk = make(script=["not-converged"], fallback="ok", params=fsw_params(fallback_case=""))
+    fly(f, 1)
+    assert f.mode == Mode.SAFE and f.fallback_requests == 0
 
 
 def test_entry_timeout_without_a_plan_goes_safe():
@@ -187,4 +206,7 @@ def test_bad_parameters_are_clear_errors(tmp_path):
         load_fsw(p)
     p.write_text(src.replace('latency = "worst_case"', 'latency = "whenever"'))
     with pytest.raises(ConfigError, match="latency"):
+        load_fsw(p)
+    p.write_text(src.replace('fallback_case = "LosslessTime1"', 'fallback_case = "LosslessTime9"'))
+    with pytest.raises(ConfigError, match="fallback_case.*LosslessTime9"):
         load_fsw(p)
