@@ -33,6 +33,7 @@ Per control tick (the flight software's base tick, mission time ``k / rate``)::
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import math
 import multiprocessing as mp
@@ -44,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flight_sw.guidance_task import GuidanceWorker
 from flight_sw.hil.link import UdpEndpoint
 from flight_sw.hil.packets import (APID, AckStatus, CommandAck, CommandCode, Telemetry, TelemetryFlag)
 from flight_sw.hil.runtime import DEFAULT_PORTS, LOOPBACK, StopFlag, format_addr, jitter_summary, write_ready
@@ -79,6 +81,7 @@ class FswNodeConfig:
     timeout_s: float = 900.0
     idle_timeout_s: float = 2.0
     wait_first_s: float = 120.0        # wall s to wait for the first sample
+    multi_flight: bool = False         # a SENSOR(t = 0) after a flight starts the next one (a soak)
 
     def validate(self):
         if self.guidance not in ("process", "thread"):
@@ -128,8 +131,9 @@ def fsw_params(rate_hz=None, guidance_budget_s=None, guidance_latency_s=None):
     return p
 
 
-def build_flight_software(cfg: FswNodeConfig, clock=time.perf_counter):
-    """The flight software of one flight, built as the in-process loop builds it (``ground_sim.sil``)."""
+def build_flight_software(cfg: FswNodeConfig, clock=time.perf_counter, solver=None):
+    """The flight software of one flight, built as the in-process loop builds it (``ground_sim.sil``).
+    ``solver``: reuse this guidance solver (the next flight of a soak: the same problem) instead of a new one."""
     from flight_sw.fsw import FlightSoftware, make_guidance
     from gnc import config
     from gnc.control.params import load_control, load_gains
@@ -141,7 +145,8 @@ def build_flight_software(cfg: FswNodeConfig, clock=time.perf_counter):
     aero_aware = (cfg.aero == "tables") if cfg.aero_aware is None else cfg.aero_aware
     g = dataclasses.replace(fsw_params_.guidance, case=case, aero_aware=aero_aware)
     fsw_params_ = dataclasses.replace(fsw_params_, guidance=g)
-    _problem, solver = make_guidance(case, g.nodes, aero_aware, g.tuned_scenario(scenario), vehicle, env)
+    if solver is None:
+        _problem, solver = make_guidance(case, g.nodes, aero_aware, g.tuned_scenario(scenario), vehicle, env)
     control = load_control()
     return FlightSoftware(fsw_params_, control, load_gains(control=control), vehicle, env, solver=solver,
                           clock=clock)
@@ -195,29 +200,21 @@ def _guidance_server(conn, solver, K, nice: int = 0):
                 return
 
 
-class AsyncGuidanceWorker:
-    """Drop-in for :class:`flight_sw.guidance_task.GuidanceWorker` with the solve off the control thread.
+class AsyncGuidanceWorker(GuidanceWorker):
+    """:class:`flight_sw.guidance_task.GuidanceWorker` with the solve off the control thread.
 
-    ``request`` takes the same decisions as the synchronous worker (busy, late-in-plan, warm start from the
-    active plan) and submits the job; :meth:`poll` (called by the node before every tick) hands a finished
-    result to the plan store.  ``mission_time()`` is the flight software's time (for the release rules)."""
+    :meth:`request` takes the same decisions as the synchronous worker (:meth:`~GuidanceWorker.admit`: busy,
+    late-in-plan, warm start from the active plan) and submits the job; :meth:`poll` (called by the node before
+    every tick) hands a finished result to the same release and acceptance checks
+    (:meth:`~GuidanceWorker.finish`, with the mission time of its arrival: a ``worst_case`` plan that arrives
+    after its release time is ``late``).  ``mission_time()`` is the flight software's time.  The worker (process
+    or thread) outlives the flight software it serves: :meth:`attach` hands it the next one's store."""
 
     def __init__(self, inner, mission_time, mode: str = "process", speed: float = 1.0, nice: int = 0):
-        from flight_sw.plan_store import PlanInfo
-        self._PlanInfo = PlanInfo
-        self.solver = inner.solver
-        self.params = inner.params
-        self.budget_s = inner.budget_s
-        self.store = inner.store
+        super().__init__(inner.solver, inner.params, inner.budget_s, inner.store, time.perf_counter)
         self.mission_time = mission_time
         self.speed = float(speed)
         self.mode = mode
-        self.requests = 0
-        self.skipped = Counter()
-        self.last_info = None
-        self.last_latency_s = 0.0
-        self.max_latency_s = 0.0
-        self.overruns = 0
         self.latencies_s: list[float] = []          # wall: submit -> result received
         self.solve_times_s: list[float] = []        # wall: inside the worker
         self.on_result = None                        # callback(info) (the node logs it like SIL)
@@ -237,107 +234,84 @@ class AsyncGuidanceWorker:
             self._proc.start()
         self._child = child
 
-    @property
-    def K(self) -> int:
-        return int(self.solver.problem.K)
+    def attach(self, inner, mission_time) -> None:
+        """Serve another flight software of the same guidance problem (a new flight in the same process):
+        its parameters, budget and plan store; per-flight statistics restart.  A job still running is dropped
+        (its result is discarded when it comes back)."""
+        self.params, self.budget_s, self.store = inner.params, inner.budget_s, inner.store
+        self.mission_time = mission_time
+        if self._job is not None:
+            self._drain(self._job.budget_s * 3 + 30.0)
+        self.requests, self.overruns = 0, 0
+        self.skipped.clear()
+        self.last_info, self.last_latency_s, self.max_latency_s = None, 0.0, 0.0
+        self.latencies_s.clear()
+        self.solve_times_s.clear()
+
+    def _drain(self, timeout_s: float) -> None:
+        if self._conn.poll(timeout_s):
+            try:
+                self._conn.recv()
+            except (EOFError, OSError):
+                pass
+        self._job = None
 
     @property
     def busy(self) -> bool:
         return self._job is not None
 
     def request(self, t_req: float, x_now, latency_s: float | None = None, budget_s: float | None = None):
-        budget = self.budget_s if budget_s is None else float(budget_s)
-        st = self.store
-        if self._job is not None or st.has_pending:
-            self.skipped["busy"] += 1
+        job = self.admit(t_req, x_now, latency_s, budget_s)
+        if job is None:
             return None
-        if st.has_plan and st.remaining_s(t_req) < self.params.no_replan_last_s:
-            self.skipped["late-in-plan"] += 1
-            return None
-        self.requests += 1
-        info = self._PlanInfo(request_t_s=float(t_req))
-        x_now = np.array(x_now, dtype=float)
-        q0_fixed = st.has_plan
-        plan = elapsed = None
-        if st.has_plan:
-            plan = st.active.plan_arrays()
-            elapsed = t_req - st.active.t0_s
-        self._conn.send((x_now, q0_fixed, plan, elapsed, budget))
-        self._job = (info, x_now, q0_fixed, latency_s, budget, time.perf_counter())
+        job.t_submit = time.perf_counter()
+        self._conn.send((job.x_now, job.q0_fixed, job.plan, job.elapsed_s, job.solve_budget_s))
+        self._job = job
         if latency_s is not None:       # the initial plan: wait for it (bounded by the budget + margin)
-            if not self._conn.poll(budget * 3 + 30.0):
+            if not self._conn.poll(job.budget_s * 3 + 30.0):
                 self._job = None
-                return st.reject(info, "exception: TimeoutError: initial guidance did not answer")
-            return self._finish(self._conn.recv())
+                return self.fail(job, time.perf_counter() - job.t_submit,
+                                 "exception: TimeoutError: initial guidance did not answer")
+            return self._receive()
         return None
 
     def wait_due(self, now: float) -> bool:
         """Verification mode: when the pending job's plan would be released by mission time ``now``
         (``t_req + worst_case_latency_s``), block until its result is in (bounded), as the in-process loop
         always has it by then.  True if it waited."""
-        if self._job is None or self._job[3] is not None or self.params.latency != "worst_case":
+        if self._job is None or self._job.latency_s is not None or self.params.latency != "worst_case":
             return False
-        info, budget = self._job[0], self._job[4]
-        if now + 1e-9 < info.request_t_s + self.params.worst_case_latency_s:
+        job = self._job
+        if now + 1e-9 < job.info.request_t_s + self.params.worst_case_latency_s:
             return False
-        self._conn.poll(budget * 3 + 30.0)
+        self._conn.poll(job.budget_s * 3 + 30.0)
         return True
 
     def poll(self):
         """Hand a finished result to the plan store; returns its PlanInfo or None."""
         if self._job is None or not self._conn.poll():
             return None
-        try:
-            msg = self._conn.recv()
-        except (EOFError, OSError) as exc:
-            msg = ("error", f"worker lost: {exc}", 0.0)
-        info = self._finish(msg)
+        info = self._receive()
         if self.on_result is not None:
             self.on_result(info)
         return info
 
-    def _finish(self, msg):
-        kind, payload, solve_s = msg
-        info, x_now, q0_fixed, latency_s, budget, t_submit = self._job
-        self._job = None
-        st = self.store
-        L = time.perf_counter() - t_submit
+    def _receive(self):
+        try:
+            kind, payload, solve_s = self._conn.recv()
+        except (EOFError, OSError) as exc:
+            kind, payload, solve_s = "error", f"worker lost: {exc}", 0.0
+        job, self._job = self._job, None
+        L = time.perf_counter() - job.t_submit
         self.latencies_s.append(L)
         self.solve_times_s.append(solve_s)
-        self.last_latency_s = L
-        self.max_latency_s = max(self.max_latency_s, L)
-        info.latency_s = L
         if kind != "ok":
-            self.last_info = st.reject(info, f"exception: {payload}")
-            return self.last_info
-        result = payload
-        now = self.mission_time()
-        if latency_s is not None:
-            info.release_t_s = info.request_t_s + latency_s
-        elif self.params.latency == "measured":
-            info.release_t_s = max(now, info.request_t_s + L * self.speed)
-        else:
-            info.release_t_s = info.request_t_s + self.params.worst_case_latency_s
-        if L > budget:
-            self.overruns += 1
-            info.status = str(getattr(result, "status", ""))
-            self.last_info = st.reject(info, f"budget: {L:.3g} s > {budget:.3g} s")
-            return self.last_info
-        wc = self.params.worst_case_latency_s
-        if latency_s is None and self.params.latency == "worst_case" and L * self.speed > wc:
-            self.last_info = st.reject(info, f"late: {L * self.speed:.3g} s > worst case {wc:.3g} s")
-            return self.last_info
-        if latency_s is None and self.params.latency == "worst_case" and now > info.release_t_s + 1e-9:
-            self.last_info = st.reject(info, f"late: arrived at t = {now:.3f} s after its release time "
-                                             f"{info.release_t_s:.3f} s (latency {L:.3g} s wall)")
-            return self.last_info
-        self.last_info = st.offer(result, x_now, q0_fixed, info)
-        return self.last_info
+            return self.fail(job, L, f"exception: {payload}")
+        return self.finish(job, payload, L, speed=self.speed,
+                           now_s=None if job.latency_s is not None else self.mission_time())
 
     def stats(self) -> dict:
-        return {"requests": self.requests, "skipped": dict(self.skipped), "overruns": self.overruns,
-                "last_latency_s": self.last_latency_s, "max_latency_s": self.max_latency_s, "mode": self.mode,
-                "pid": getattr(self._proc, "pid", None)}
+        return {**super().stats(), "mode": self.mode, "pid": getattr(self._proc, "pid", None)}
 
     def close(self) -> None:
         try:
@@ -377,38 +351,79 @@ class _Node:
         allowed = [cfg.plant] + ([cfg.ground] if cfg.ground is not None else [])
         self.ep = UdpEndpoint(cfg.bind, peer=cfg.plant, accept_apids=[APID.SENSOR, APID.GROUND_COMMAND],
                               allowed_sources=allowed, accept_late=False)
-        self.k = 0
         self.started = False
         self.armed = not cfg.wait_arm
         self.aborted = False
-        self.pending_sample: SensorData | None = None
-        self.last_arr = None
-        self.n = Counter()
-        self.t_last_tick_wall = None
         self.t_last_tick_end = 0.0
-        self.anchor = (0.0, 0)             # (wall time the last real sample's command was sent, its tick)
-        self.gap_open = False
-        self.slow_ticks: list = []          # [mission t, wall s] of steps longer than a period (capped)
-        self.late_log: list = []            # [sample t, tick expected] of late samples (capped)
-        self.gaps_s: list[float] = []      # wall durations of the sensor gaps seen by the own clock
         self.t_last_sensor_wall = None
-        self.periods, self.response, self.step_times, self.intake_times = [], [], [], []
-        self.last_real = (-2, 0.0)          # (tick, wall time) of the last tick on a real sample
+        self.flights: list[dict] = []      # records of the finished flights (a soak: back-to-back flights)
+        self.cold_start_tick = None        # the tick the node started at when its first sample was mid-flight
+        self.reset_flight()
         self.scenario_id = 0
 
     # ---------------------------------------------------------------------------------------- set-up
-    def build(self):
-        if self.worker is not None:
-            self.worker.close()
-        self.fsw = build_flight_software(self.cfg)
-        fsw = self.fsw
+    def build(self, reuse: bool = False):
+        """A new flight software (cold).  ``reuse``: the next flight of a soak in this process -- the same
+        guidance solver and worker (process) serve it; otherwise a new worker is started."""
+        if reuse and self.worker is not None:
+            solver = self.fsw.solver
+            # release the previous flight software before building the next: it is held by reference cycles
+            # (scheduler tasks -> bound methods -> the flight software) that only a full collection frees, and
+            # its telemetry buffer alone is 8.5 MB -- without this every flight of a soak kept one
+            self.fsw = self.worker.on_result = None
+            self.worker.store = None
+            gc.collect()
+            self.fsw = build_flight_software(self.cfg, solver=solver)
+            fsw = self.fsw
+            self.worker.attach(fsw.worker, lambda: fsw.t_s)
+        else:
+            if self.worker is not None:
+                self.worker.close()
+            self.fsw = build_flight_software(self.cfg)
+            fsw = self.fsw
+            self.worker = AsyncGuidanceWorker(fsw.worker, lambda: fsw.t_s, self.cfg.guidance, self.cfg.speed,
+                                              self.cfg.guidance_nice)
         self.rate = fsw.scheduler.base_rate_hz
         self.period_wall = 1.0 / (self.rate * self.cfg.speed)
-        self.worker = AsyncGuidanceWorker(fsw.worker, lambda: fsw.t_s, self.cfg.guidance, self.cfg.speed,
-                                          self.cfg.guidance_nice)
         self.worker.on_result = fsw._note_guidance
         fsw.worker = self.worker
         self.tel_div = fsw.scheduler.task("telemetry").divisor
+
+    def reset_flight(self):
+        """Per-flight state of the node (counters, timing samples, the tick clock)."""
+        self.k = 0
+        self.pending_sample = None
+        self.last_arr = None
+        self.n = Counter()
+        self.t_last_tick_wall = None
+        self.anchor = (time.perf_counter(), 0)  # (wall time the last real sample's command was sent, its tick)
+        self.gap_open = False
+        self.slow_ticks = []                    # [mission t, wall s] of steps longer than a period (capped)
+        self.late_log = []                      # [sample t, tick expected] of late samples (capped)
+        self.gaps_s = []                        # wall durations of the sensor gaps seen by the own clock
+        self.periods, self.response, self.step_times, self.intake_times = [], [], [], []
+        self.last_real = (-2, 0.0)              # (tick, wall time) of the last tick on a real sample
+
+    def new_flight(self):
+        """SENSOR(t = 0) after a flight (a soak's next flight from the same plant): the finished flight's record
+        is kept, the flight software is rebuilt cold (same solver and worker), the node's per-flight state reset."""
+        self.flights.append(self.flight_record())
+        self.build(reuse=True)
+        self.reset_flight()
+
+    def flight_record(self) -> dict:
+        fs = self.fsw
+        return {"flight": len(self.flights) + 1, "ticks": self.k, "mission_time_s": fs.t_s, "mode": fs.mode.label,
+                "control_period_jitter": self._period_jitter(), "step_time": jitter_summary(self.step_times),
+                "sensor_to_command": jitter_summary(self.response), "missed_ticks": self.n.get("missed_ticks", 0),
+                "late_samples": self.n.get("late_samples", 0), "slow_ticks": len(self.slow_ticks),
+                "cycle_slips": fs.scheduler.cycle_slips, "control_overruns": fs.scheduler.tasks[0].overruns,
+                "guidance_updates": fs.store.activated, "guidance_rejected": fs.store.rejected,
+                "guidance_latency": jitter_summary(self.worker.latencies_s)}
+
+    def _period_jitter(self) -> dict:
+        per = np.asarray(self.periods) * self.cfg.speed          # in mission seconds
+        return jitter_summary(np.abs(per - 1.0 / self.rate) if per.size else per)
 
     # ---------------------------------------------------------------------------------------- ticks
     def tick(self, sample, t_rx_wall=None):
@@ -449,6 +464,14 @@ class _Node:
         if abs(j / self.rate - s.t_s) > 1e-6:
             self.n["off_grid_samples"] += 1
             return
+        if j == 0 and self.k > 0 and self.cfg.multi_flight:
+            self.new_flight()                 # the plant's next flight (its handshake sample)
+        if self.k == 0 and j > 0 and not self.fsw.started:
+            # a cold start mid-flight (this process was restarted): the mission clock is the plant's, the
+            # flight software's initial-plan path runs on this sample (FlightSoftware.start)
+            self.fsw.scheduler.tick_count = self.k = j
+            self.cold_start_tick = j
+            self.anchor = (time.perf_counter(), j)
         if j < self.k:
             self.n["late_samples"] += 1
             if len(self.late_log) < 20:
@@ -541,16 +564,16 @@ class _Node:
     def summary(self, stop_reason, wall_s):
         fsw = self.fsw
         fs = fsw.summary()
-        period = 1.0 / self.rate
-        per = np.asarray(self.periods) * self.cfg.speed          # in mission seconds
-        dev = np.abs(per - period) if per.size else per
+        flights = self.flights + [self.flight_record()] if self.cfg.multi_flight else []
         return {
             "node": "fsw", "stop_reason": stop_reason, "case": fsw.params.guidance.case,
             "rate_hz": self.rate, "speed": self.cfg.speed, "guidance_mode": self.cfg.guidance,
             "ticks": self.k, "mission_time_s": fsw.t_s, "wall_time_s": wall_s,
             "counters": dict(self.n),
             "sensor_gaps": {**jitter_summary(self.gaps_s), "count": len(self.gaps_s)},
-            "control_period_jitter": jitter_summary(dev),         # |interval of consecutive real ticks - period|
+            "control_period_jitter": self._period_jitter(),      # |interval of consecutive real ticks - period|
+            "cold_start_at_t_s": None if self.cold_start_tick is None else self.cold_start_tick / self.rate,
+            "flights_flown": len(self.flights) + 1, "flights": flights,
             "sensor_to_command": jitter_summary(self.response),   # wall: sample received -> command sent
             "step_time": jitter_summary(self.step_times),         # wall: FlightSoftware.step
             "guidance_intake_time": jitter_summary(self.intake_times),   # wall: plan-store checks of a result

@@ -3,7 +3,9 @@
 * ``rlv hil plant``  -- the truth plant in real time (:mod:`ground_sim.hil.plant_node`);
 * ``rlv hil fsw``    -- the flight software driven by sensor packets (:mod:`flight_sw.hil.fsw_node`);
 * ``rlv hil proxy``  -- the fault-injecting proxy between them (:mod:`ground_sim.hil.proxy`);
-* ``rlv hil run``    -- all three as subprocesses, one flight, the report (:mod:`ground_sim.hil.run`).
+* ``rlv hil run``    -- all three as subprocesses, one flight, the report (:mod:`ground_sim.hil.run`);
+* ``rlv hil soak``   -- ``run`` with back-to-back flights in the same processes for M minutes, sampling their
+  memory (:mod:`ground_sim.hil.soak`).
 
 Every sub-command prints a short human summary, or one JSON object with ``--json``; artefacts go to ``--out``.
 Packets: ``flight_sw/hil/PACKETS.md``.
@@ -55,6 +57,10 @@ def register(subparsers) -> None:
     p.add_argument("--wait-first", type=float, default=60.0, help="wall s to wait for the first command")
     p.add_argument("--lockstep", action="store_true",
                    help="verification mode: step as soon as the answer to the last sample arrives (not real time)")
+    p.add_argument("--flights", type=int, default=1,
+                   help="back-to-back flights in this process (0: until --soak elapses; default 1)")
+    p.add_argument("--soak", type=float, default=None, metavar="S",
+                   help="wall s after which no new flight starts (with --flights 0)")
     p.add_argument("--timeout", type=float, default=900.0, help="wall s, whole run")
     _common(p)
     p.set_defaults(func=run_plant)
@@ -72,6 +78,9 @@ def register(subparsers) -> None:
                    help="verification mode: a tick at a plan's release time waits for the solve (not real time)")
     p.add_argument("--timeout", type=float, default=900.0, help="wall s, whole run")
     p.add_argument("--idle-timeout", type=float, default=2.0, help="wall s without sensor data that ends the run")
+    p.add_argument("--multi-flight", action="store_true",
+                   help="a sensor sample at t = 0 after a flight starts the next one (cold flight software, "
+                        "same process and guidance worker: a soak)")
     _common(p)
     p.set_defaults(func=run_fsw)
 
@@ -104,6 +113,17 @@ def register(subparsers) -> None:
     _common(p, ready=False)
     p.set_defaults(func=run_run)
 
+    p = sub.add_parser("soak", help="back-to-back HIL flights in the same processes; memory (RSS) over time")
+    add_sim_args(p)
+    p.add_argument("--minutes", type=float, default=10.0, help="wall minutes of flights (default 10)")
+    p.add_argument("--sample-s", type=float, default=2.0, help="wall s between memory samples (default 2)")
+    p.add_argument("--fault-profile", default="none", help="fault profile TOML or shipped name (default none)")
+    p.add_argument("--fault-seed", type=int, default=None, help="override the profile's seed")
+    p.add_argument("--guidance", default="process", choices=("process", "thread"), help="guidance worker kind")
+    p.add_argument("--stale-timeout", type=float, default=0.1, help="plant safe-command timeout, simulated s")
+    _common(p, ready=False)
+    p.set_defaults(func=run_soak)
+
 
 def _choices(args):
     from ground_sim.hil.setup import SimChoices
@@ -131,7 +151,8 @@ def run_plant(args) -> int:
     sens0, factory, rate = plant_setup(_choices(args))
     cfg = PlantNodeConfig(rate_hz=rate, speed=args.speed, bind=parse_addr(args.bind, "--bind"),
                           fsw=parse_addr(args.fsw, "--fsw"), stale_timeout_s=args.stale_timeout,
-                          wait_first_s=args.wait_first, timeout_s=args.timeout, lockstep=args.lockstep)
+                          wait_first_s=args.wait_first, timeout_s=args.timeout, lockstep=args.lockstep,
+                          flights=args.flights, soak_s=args.soak)
     s = run_plant_node(sens0, factory, cfg, out_dir=args.out, ready_file=args.ready_file,
                        truth_columns=TELEMETRY_COLUMNS)
     c, ps = s["commands"], s["plant"] or {}
@@ -144,7 +165,7 @@ def run_plant(args) -> int:
         f"  round trip sensor->command: {_fmt_j(s['rtt'])}",
         f"  link rx: accepted {s['link']['accepted_total']}  rejected {s['link']['rejected_total']}"
         f"  lost {s['link']['lost']}",
-    ] + ([f"  final: m={ps['final_mass_kg']:.1f} kg  lateral {ps['lateral_error_m']:.1f} m  "
+    ] + ([f"  flights flown: {s['flights_flown']}"] if s["flights"] else []) + ([f"  final: m={ps['final_mass_kg']:.1f} kg  lateral {ps['lateral_error_m']:.1f} m  "
           f"speed {ps['final_speed_m_s']:.2f} m/s  ({ps['reason']})"] if ps else []))
     _emit(args, s, human)
     return 0 if s["stop_reason"] not in ("no-command",) else 1
@@ -159,7 +180,7 @@ def run_fsw(args) -> int:
                         ground=parse_addr(args.ground, "--ground") if args.ground else None, guidance=args.guidance,
                         guidance_nice=args.guidance_nice,
                         wait_arm=args.wait_arm, sync_guidance=args.sync_guidance, timeout_s=args.timeout,
-                        idle_timeout_s=args.idle_timeout)
+                        idle_timeout_s=args.idle_timeout, multi_flight=args.multi_flight)
     s = run_fsw_node(cfg, out_dir=args.out, ready_file=args.ready_file)
     fs = s["fsw"]
     human = "\n".join([
@@ -256,3 +277,50 @@ def run_run(args) -> int:
     _emit(args, r, "\n".join(lines))
     return 0 if r["complete"] else 1
 
+
+
+# ---------------------------------------------------------------------------------------------- soak
+def run_soak(args) -> int:
+    import math
+    import sys
+    from ground_sim.hil.run import HilRunConfig, run_hil
+    for name, v in (("--minutes", args.minutes), ("--sample-s", args.sample_s)):
+        if not (math.isfinite(v) and v > 0):
+            print(f"rlv hil soak: error: {name} must be a positive number, got {v!r}", file=sys.stderr)
+            return 2
+    cfg = HilRunConfig(choices=_choices(args), profile=args.fault_profile, seed=args.fault_seed,
+                       guidance=args.guidance, stale_timeout_s=args.stale_timeout, out_dir=args.out,
+                       compare=False, soak_s=60.0 * args.minutes, memory_sample_s=args.sample_s)
+    try:
+        r = run_hil(cfg)
+    except RuntimeError as exc:
+        print(f"rlv hil soak: error: {exc}", file=sys.stderr)
+        return 2
+    mem = r.get("memory") or {}
+    fl = (r.get("flights") or {})
+    pf, ff = fl.get("plant") or [], fl.get("fsw") or []
+    lines = [f"hil soak: profile {r['profile']!r}, {len(pf)} flights in {r['wall_time_s'] / 60:.1f} min wall "
+             f"(same plant, FSW and guidance processes), {mem.get('sample_period_s')} s samples"]
+    steady = mem.get("after_first_flight") or {}
+    for name, a in (mem.get("all") or {}).items():
+        st = steady.get(name) or {}
+        sl = st.get("slope_mb_per_min")
+        lines.append(f"  RSS {name:9s}: start {a['start_mb']:.1f}  end {a['end_mb']:.1f}  max {a['max_mb']:.1f} MB;"
+                     f"  slope {a['slope_mb_per_min']:+.3f} MB/min (all)"
+                     + (f", {sl:+.3f} MB/min (after flight 1)" if sl is not None else "") if a["n"] >= 3 else
+                     f"  RSS {name}: {a['n']} samples")
+    for p_, f_ in zip(pf, ff + [None] * (len(pf) - len(ff))):
+        j = (f_ or {}).get("control_period_jitter") or {}
+        lines.append(f"  flight {p_['flight']}: {p_['event'] or p_['stop_reason']}, lateral "
+                     f"{_num(p_['lateral_error_m'], '.2f')} m, speed {_num(p_['final_speed_m_s'], '.2f')} m/s; "
+                     f"jitter {_fmt_j(j)}; held {p_['commands']['held']}, safe {p_['commands']['safe']}, "
+                     f"missed {(f_ or {}).get('missed_ticks')}, slips {(f_ or {}).get('cycle_slips')}, "
+                     f"pacing overruns {p_['pacing']['overruns']}")
+    if "out_dir" in r:
+        lines.append(f"  wrote {r['out_dir']}/memory.csv, memory.png, hil_report.json")
+    _emit(args, r, "\n".join(lines))
+    return 0 if r["complete"] else 1
+
+
+def _num(v, fmt):
+    return "n/a" if v is None else format(v, fmt)

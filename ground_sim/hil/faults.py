@@ -30,6 +30,14 @@ Fields of a direction (all optional; the defaults inject nothing):
                            recomputed only when it was valid): the receiver must resynchronise
 =========================  ====================================================================================
 
+A real process restart (not emulated by the proxy; done by ``rlv hil run``)::
+
+    [profile.restart]
+    process = "fsw"               # the flight-software process is SIGKILLed and respawned (cold)
+    at_s = 40.0                   # mission s after the flight started
+
+Only the flight software can restart meaningfully: the plant is the truth, a plant restart loses the state.
+
 Times ``T`` count from the proxy's time origin: the first packet from the flight software (its first command
 starts the flight, so ``T`` is close to mission time).  Random decisions come from one
 generator per direction seeded by ``(seed, direction)``, drawn in a fixed order for every packet (six uniforms,
@@ -46,7 +54,7 @@ from pathlib import Path
 
 from gnc.config import ConfigError, build, data_path, read_toml
 
-__all__ = ["Window", "DirectionFaults", "FaultProfile", "FaultChannel", "load_profile", "profile_path",
+__all__ = ["Window", "DirectionFaults", "ProcessRestart", "FaultProfile", "FaultChannel", "load_profile", "profile_path",
            "list_profiles", "PROFILE_DIR"]
 
 PROFILE_DIR = data_path("fault_profiles", "ground_sim")
@@ -107,12 +115,33 @@ class DirectionFaults:
 
 
 @dataclass(frozen=True)
+class ProcessRestart:
+    """A real process restart, done by the harness (``rlv hil run``), not by the proxy: the flight-software
+    process is killed (SIGKILL, its whole process group: the guidance worker too) ``at_s`` seconds of mission
+    time after the flight started, and a new one is spawned with the same arguments; it comes up cold."""
+    process: str = ""          # "" (none) | "fsw"
+    at_s: float = 0.0
+
+    def validate(self):
+        _require(self.process in ("", "fsw"),
+                 f"restart.process: expected 'fsw' (or nothing), got {self.process!r}"
+                 + (" -- a plant restart is not meaningful: the plant is the truth, its state (the vehicle "
+                    "in flight) would be lost" if self.process == "plant" else ""))
+        _require(self.process == "" or self.at_s > 0, f"restart.at_s: must be > 0, got {self.at_s}")
+
+    @property
+    def active(self) -> bool:
+        return self.process != ""
+
+
+@dataclass(frozen=True)
 class FaultProfile:
     name: str
     description: str = ""
     seed: int = 0
     sensor: DirectionFaults = field(default_factory=DirectionFaults)    # plant -> flight software
     command: DirectionFaults = field(default_factory=DirectionFaults)   # flight software -> plant
+    restart: ProcessRestart = field(default_factory=ProcessRestart)     # a real process restart (harness)
 
     def validate(self):
         _require(self.name != "", "name: must not be empty")

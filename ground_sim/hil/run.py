@@ -13,6 +13,7 @@ Topology::
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -52,6 +53,8 @@ class HilRunConfig:
     compare: bool = True
     lockstep: bool = False               # verification mode: plant lockstep + FSW sync guidance (not real time)
     start_timeout_s: float = 180.0       # wall, per node start-up (numba caches, guidance set-up)
+    soak_s: float | None = None          # soak: back-to-back flights in the same processes for this long (wall)
+    memory_sample_s: float | None = None  # sample the nodes' RSS this often (wall s); None: not sampled
 
 
 def free_udp_ports(n: int) -> list[int]:
@@ -97,8 +100,11 @@ class _Children:
         env.setdefault("PYTHONUNBUFFERED", "1")
         self.env = env
 
-    def start(self, name: str, args: list[str]) -> subprocess.Popen:
-        log = open(self.out / f"{name}.log", "wb")
+    def start(self, name: str, args: list[str], log_name: str | None = None) -> subprocess.Popen:
+        old = self.logs.pop(name, None)
+        if old is not None:
+            old.close()
+        log = open(self.out / f"{log_name or name}.log", "wb")
         self.logs[name] = log
         cmd = [sys.executable, "-m", "ground_sim.cli", "hil", name] + args
         p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=self.env,
@@ -123,7 +129,7 @@ class _Children:
     def tail(self, name: str, n: int = 2000) -> str:
         try:
             self.logs[name].flush()
-            return (self.out / f"{name}.log").read_bytes()[-n:].decode(errors="replace")
+            return Path(self.logs[name].name).read_bytes()[-n:].decode(errors="replace")
         except OSError:
             return ""
 
@@ -150,6 +156,16 @@ class _Children:
         else:
             self._signal_group(p, signal.SIGKILL)   # stragglers of an exited leader (e.g. a guidance worker)
         return p.returncode
+
+    def kill(self, name: str) -> int:
+        """SIGKILL the node's whole process group (a crash: no summary, no clean-up); returns its pid."""
+        p = self.procs[name]
+        self._signal_group(p, signal.SIGKILL)
+        try:
+            p.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:  # pragma: no cover
+            pass
+        return p.pid
 
     def stop_all(self) -> None:
         for name in list(self.procs):
@@ -227,6 +243,39 @@ def compare_runs(hil: dict, sil: dict, tol: dict | None = None, hil_plans=None, 
             "identical": bool(identical)}
 
 
+def _wait_plant(kids: _Children, out: Path, timeout_s: float, cfg: HilRunConfig, sampler, restart, fsw_args):
+    """Wait (bounded) for the plant node to end; meanwhile sample the nodes' memory and do the profile's real
+    process restart (``restart``: filled in with what happened)."""
+    plant = kids.procs["plant"]
+    t_end = time.monotonic() + timeout_s
+    t_sample = time.monotonic()
+    starts = {}
+    while plant.poll() is None and time.monotonic() < t_end:
+        now = time.monotonic()
+        info = read_ready(out / "ready_plant.json") or {}
+        if info.get("flight_started_monotonic") is not None:
+            starts.setdefault(info.get("flight"), info["flight_started_monotonic"])
+        if sampler is not None and now >= t_sample:
+            sampler.sample(now, {n: p.pid for n, p in kids.procs.items() if p.poll() is None})
+            t_sample = now + cfg.memory_sample_s
+        if restart is not None and "killed_pid" not in restart:
+            t0 = starts.get(1)
+            if t0 is not None and now >= t0 + restart["at_s"] / cfg.speed:
+                restart["killed_pid"] = kids.kill("fsw")
+                restart["killed_at_mission_s"] = (time.monotonic() - t0) * cfg.speed   # approximate (wall)
+                (out / "ready_fsw.json").unlink(missing_ok=True)
+                t_kill = time.monotonic()
+                kids.start("fsw", fsw_args, log_name="fsw_restarted")
+                restart["new_pid"] = kids.wait_ready("fsw", cfg.start_timeout_s)["pid"]
+                restart["respawn_ready_after_s"] = time.monotonic() - t_kill
+        wait = 0.1 if sampler is None else min(0.1, max(0.0, t_sample - time.monotonic()))
+        try:
+            plant.wait(timeout=wait)
+        except subprocess.TimeoutExpired:
+            pass
+    return starts
+
+
 def run_hil(cfg: HilRunConfig) -> dict:
     """One HIL flight (module docstring); returns the report (``rlv hil run --json``)."""
     ch = cfg.choices
@@ -245,37 +294,41 @@ def run_hil(cfg: HilRunConfig) -> dict:
     from ground_sim.hil.setup import sil_config
     scfg = sil_config(ch)                               # validates the choices, gives t_max and case
     t_max = scfg.t_max_s
-    timeout = cfg.timeout_s if cfg.timeout_s is not None else t_max / cfg.speed * 1.5 + 120.0
+    soak = cfg.soak_s is not None
+    timeout = cfg.timeout_s if cfg.timeout_s is not None else (
+        t_max / cfg.speed * 1.5 + 120.0 + (cfg.soak_s if soak else 0.0))
     p_plant, p_fsw, p_pp, p_pf = free_udp_ports(4)
     a_plant, a_fsw = f"{LOOPBACK}:{p_plant}", f"{LOOPBACK}:{p_fsw}"
     a_pp, a_pf = f"{LOOPBACK}:{p_pp}", f"{LOOPBACK}:{p_pf}"
     kids = _Children(out)
     wall0 = time.monotonic()
     codes = {}
+    sampler = None
+    if cfg.memory_sample_s is not None:
+        from ground_sim.hil.soak import MemorySampler
+        sampler = MemorySampler()
+    restart = {"process": prof.restart.process, "at_s": prof.restart.at_s} if prof.restart.active else None
+    fsw_args = _sim_args(ch) + ["--bind", a_fsw, "--plant", a_pf, "--speed", repr(cfg.speed),
+                                "--guidance", cfg.guidance, "--guidance-nice", str(cfg.guidance_nice),
+                                *(["--sync-guidance"] if cfg.lockstep else []),
+                                *(["--multi-flight"] if soak else []), "--timeout", repr(timeout + 30.0),
+                                "--out", str(out), "--ready-file", str(out / "ready_fsw.json"), "--json"]
     try:
         kids.start("proxy", ["--profile", str(prof_file), "--seed", str(prof.seed), "--plant", a_plant,
                              "--fsw", a_fsw, "--listen-plant", a_pp, "--listen-fsw", a_pf,
                              "--timeout", repr(timeout + 60.0), "--out", str(out),
                              "--ready-file", str(out / "ready_proxy.json"), "--json"])
         kids.wait_ready("proxy", cfg.start_timeout_s)
-        kids.start("fsw", _sim_args(ch) + ["--bind", a_fsw, "--plant", a_pf, "--speed", repr(cfg.speed),
-                                           "--guidance", cfg.guidance,
-                                           "--guidance-nice", str(cfg.guidance_nice),
-                                           *(["--sync-guidance"] if cfg.lockstep else []), "--timeout", repr(timeout + 30.0),
-                                           "--out", str(out), "--ready-file", str(out / "ready_fsw.json"),
-                                           "--json"])
+        kids.start("fsw", fsw_args)
         kids.wait_ready("fsw", cfg.start_timeout_s)
         kids.start("plant", _sim_args(ch) + ["--bind", a_plant, "--fsw", a_pp, "--speed", repr(cfg.speed),
                                              "--stale-timeout", repr(cfg.stale_timeout_s),
                                              *(["--lockstep"] if cfg.lockstep else []),
+                                             *(["--flights", "0", "--soak", repr(cfg.soak_s)] if soak else []),
                                              "--timeout", repr(timeout), "--out", str(out),
                                              "--ready-file", str(out / "ready_plant.json"), "--json"])
         kids.wait_ready("plant", cfg.start_timeout_s)
-        plant_proc = kids.procs["plant"]
-        try:
-            plant_proc.wait(timeout=timeout + 30.0)
-        except subprocess.TimeoutExpired:
-            pass
+        flight_starts = _wait_plant(kids, out, timeout + 30.0, cfg, sampler, restart, fsw_args)
         codes["plant"] = kids.stop("plant", grace_s=10.0)
         codes["fsw"] = kids.stop("fsw", grace_s=20.0)
         codes["proxy"] = kids.stop("proxy", grace_s=10.0)
@@ -309,6 +362,26 @@ def run_hil(cfg: HilRunConfig) -> dict:
         "fsw_counters": (fsw or {}).get("counters"),
         "complete": plant is not None and fsw is not None and proxy is not None,
     }
+    if restart is not None:
+        restart["fsw_cold_start_at_t_s"] = (fsw or {}).get("cold_start_at_t_s")
+        restart["plant_safe_windows_s"] = ((plant or {}).get("commands") or {}).get("safe_windows_s")
+        restart["done"] = "new_pid" in restart
+        report["restart"] = restart
+    if soak:
+        report["flights"] = {"plant": (plant or {}).get("flights"), "fsw": (fsw or {}).get("flights")}
+    if sampler is not None:
+        t0 = sampler.t0 or 0.0
+        starts = sorted((v - t0) for v in flight_starts.values())
+        report["memory"] = {"sample_period_s": cfg.memory_sample_s, "flight_starts_s": starts,
+                            "all": sampler.report(),
+                            # steady state: from the start of the second flight (caches, pools warmed up)
+                            "after_first_flight": sampler.report(starts[1]) if len(starts) > 1 else None}
+        if cfg.out_dir is not None:
+            sampler.write_csv(out / "memory.csv")
+            sampler.plot(out / "memory.png", title=f"HIL soak, {len(starts)} flights, "
+                                                   f"{(ch.rate_hz or 100):g} Hz", flight_starts_s=starts)
+    if soak or restart is not None:
+        cfg = dataclasses.replace(cfg, compare=False)    # no in-process twin of a soak or a crash
     if cfg.compare and plant is not None:
         from ground_sim.sil import run_sil
         t0 = time.monotonic()

@@ -48,12 +48,25 @@ def binom_ok(k, n, p, sigmas=5.0):
 def test_all_shipped_profiles_load():
     names = list_profiles()
     for required in ("none", "loss", "bursts", "corruption", "duplication", "reordering", "delay", "stall",
-                     "restart"):
+                     "restart", "fsw_restart"):
         assert required in names
     for n in names:
         p = load_profile(n)
         assert p.name == n
-        assert (n == "none") == (not p.sensor.active and not p.command.active)
+        assert (n in ("none", "fsw_restart")) == (not p.sensor.active and not p.command.active)
+        assert (n == "fsw_restart") == p.restart.active
+
+
+def test_process_restart_field(tmp_path):
+    p = load_profile("fsw_restart")
+    assert (p.restart.process, p.restart.at_s) == ("fsw", 40.0)
+    f = tmp_path / "r.toml"
+    f.write_text('[profile]\nname = "r"\n[profile.restart]\nprocess = "plant"\nat_s = 3.0\n')
+    with pytest.raises(ConfigError, match="plant restart is not meaningful"):
+        load_profile(f)
+    f.write_text('[profile]\nname = "r"\n[profile.restart]\nprocess = "fsw"\nat_s = 0.0\n')
+    with pytest.raises(ConfigError, match="at_s"):
+        load_profile(f)
 
 
 def test_profile_errors_name_file_and_field(tmp_path):
