@@ -55,6 +55,10 @@ __all__ = ["FswNodeConfig", "AsyncGuidanceWorker", "build_flight_software", "fsw
            "case_names"]
 
 
+# wall s (at speed 1) after which the answer to the handshake sample is re-sent while no next sample came
+HANDSHAKE_RESEND_S = 0.2
+
+
 def case_names() -> list[str]:
     from gnc.guidance.cases import CASES
     return list(CASES)
@@ -403,6 +407,8 @@ class _Node:
         self.gaps_s = []                        # wall durations of the sensor gaps seen by the own clock
         self.periods, self.response, self.step_times, self.intake_times = [], [], [], []
         self.last_real = (-2, 0.0)              # (tick, wall time) of the last tick on a real sample
+        self.last_cmd = None
+        self.t_resend = math.inf
 
     def new_flight(self):
         """SENSOR(t = 0) after a flight (a soak's next flight from the same plant): the finished flight's record
@@ -448,8 +454,11 @@ class _Node:
         if t1 - now > self.period_wall and len(self.slow_ticks) < 50:
             self.slow_ticks.append([fsw.t_s - 1.0 / self.rate, t1 - now])
         self.ep.send(cmd, cmd.t_s)
+        self.last_cmd = cmd
         if real:
             self.anchor = (time.perf_counter(), self.k)
+            if self.k == 0:                  # the handshake's answer: re-sent while no next sample comes
+                self.t_resend = self.anchor[0] + HANDSHAKE_RESEND_S / self.cfg.speed
         if t_rx_wall is not None:
             self.response.append(time.perf_counter() - t_rx_wall)
         if self.cfg.ground is not None and self.k % self.tel_div == 0:
@@ -601,7 +610,8 @@ def run_fsw_node(cfg: FswNodeConfig | None = None, *, out_dir=None, ready_file=N
     wall0 = time.perf_counter()
     stop_reason = None
     try:
-        write_ready(ready_file, {"node": "fsw", "address": format_addr(node.ep.address), "pid": _pid()})
+        write_ready(ready_file, {"node": "fsw", "address": format_addr(node.ep.address), "pid": _pid(),
+                                 "guidance_pid": node.worker.stats()["pid"]})
         with StopFlag() as stop:
             t_end = wall0 + cfg.timeout_s
             t_first = wall0 + cfg.wait_first_s
@@ -619,11 +629,16 @@ def run_fsw_node(cfg: FswNodeConfig | None = None, *, out_dir=None, ready_file=N
                 if node.started and now - max(node.t_last_sensor_wall, node.t_last_tick_end) > cfg.idle_timeout_s:
                     stop_reason = "plant-quiet"
                     break
-                # wait for traffic until the own-clock deadline of the next tick
+                # wait for traffic until the own-clock deadline of the next tick; once it has passed (the gap is
+                # counted) just wait for the next packet -- never spin on a zero timeout through a gap (a lost
+                # sample, a stall, the plant's end): that took a core from the guidance worker
+                wait = 0.05
                 if node.started and node.armed:
-                    wait = max(0.0, min(node.own_deadline() - now, 0.05))
-                else:
-                    wait = 0.05
+                    left = node.own_deadline() - now
+                    if left > 0:
+                        wait = min(left, 0.05)
+                    elif not node.gap_open and not node.landed():
+                        wait = 0.0                           # the deadline just passed: count the gap first
                 got = node.ep.receive(wait)
                 t_rx = time.perf_counter()
                 samples = []
@@ -654,8 +669,16 @@ def run_fsw_node(cfg: FswNodeConfig | None = None, *, out_dir=None, ready_file=N
                         time.perf_counter() > node.own_deadline():
                     node.gap_open = True                     # own clock: the next sample is overdue
                     node.n["sensor_gaps"] += 1
+                if node.k == 1 and time.perf_counter() >= node.t_resend:
+                    # only the handshake sample was answered and the next sample does not come: the answer
+                    # (ACTUATOR(t = 0)) may be lost, and the plant's re-sent handshake copies are duplicates the
+                    # receiver drops -- without this a lost first command stopped both nodes
+                    node.ep.send(node.last_cmd, node.last_cmd.t_s)
+                    node.n["handshake_answers_resent"] += 1
+                    node.t_resend = time.perf_counter() + HANDSHAKE_RESEND_S / cfg.speed
                 node.worker.poll()
         summary = node.summary(stop_reason, time.perf_counter() - wall0)
+        summary["cpu_time_s"] = time.process_time()           # this process (the control loop), not the worker
     finally:
         node.close()
     if out_dir is not None:

@@ -261,6 +261,17 @@ def run_run(args) -> int:
         if s:
             rej = {k: v for k, v in s["rejected"].items() if v}
             lines.append(f"  {name}: accepted {s['accepted_total']} lost {s['lost']} rejected {rej or 0}")
+    rs = r.get("restart")
+    if rs:
+        if rs.get("done"):
+            tr = [t for t in (r.get("fsw_transitions") or []) if t["to"] == "safe"]
+            lines.append(f"  restart: {rs['process']} killed (SIGKILL) at t ~ {rs['killed_at_mission_s']:.2f} s, new "
+                         f"process ready after {rs['respawn_ready_after_s']:.2f} s wall, cold start at t = "
+                         f"{f(rs.get('fsw_cold_start_at_t_s'), '.2f')} s; initial plan "
+                         f"{rs.get('initial_plan') or 'n/a'}; plant safe windows {rs.get('plant_safe_windows_s')}"
+                         + (f"; SAFE: {tr[-1]['reason']}" if tr else ""))
+        else:
+            lines.append(f"  restart: {rs['process']} at {rs['at_s']} s NOT done (the flight did not get there)")
     if cmp_:
         d = cmp_["differences"]
         lines.append(f"  vs in-process run: {'MATCHED' if cmp_['matched'] else 'DIFFERENT'}"

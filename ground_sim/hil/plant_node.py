@@ -156,7 +156,7 @@ def run_plant_node(initial_sensor: SensorData, plant_factory: Callable[[Actuator
         "stale_timeout_s": cfg.stale_timeout_s,
         "safe_command": "gimbals and fins centred, thrust held at the last valid demand",
         **(last or {"stop_reason": None}),
-        "wall_time_s": wall,
+        "wall_time_s": wall, "cpu_time_s": time.process_time(),
         "link": link,
         "flights_flown": len(flights),
         "flights": flights if cfg.flights != 1 else [],

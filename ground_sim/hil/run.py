@@ -261,6 +261,7 @@ def _wait_plant(kids: _Children, out: Path, timeout_s: float, cfg: HilRunConfig,
         if restart is not None and "killed_pid" not in restart:
             t0 = starts.get(1)
             if t0 is not None and now >= t0 + restart["at_s"] / cfg.speed:
+                restart["killed_guidance_pid"] = (read_ready(out / "ready_fsw.json") or {}).get("guidance_pid")
                 restart["killed_pid"] = kids.kill("fsw")
                 restart["killed_at_mission_s"] = (time.monotonic() - t0) * cfg.speed   # approximate (wall)
                 (out / "ready_fsw.json").unlink(missing_ok=True)
@@ -359,6 +360,7 @@ def run_hil(cfg: HilRunConfig) -> dict:
                         "fsw_sensor_timeouts": ((fsw or {}).get("counters") or {}).get("sensor_timeouts", 0)},
         "link": {"plant_rx": (plant or {}).get("link"), "fsw_rx": (fsw or {}).get("link"), "proxy": proxy},
         "plant_commands": (plant or {}).get("commands"),
+        "cpu_time_s": {"plant": (plant or {}).get("cpu_time_s"), "fsw": (fsw or {}).get("cpu_time_s")},
         "fsw_counters": (fsw or {}).get("counters"),
         "complete": plant is not None and fsw is not None and proxy is not None,
     }
@@ -366,6 +368,12 @@ def run_hil(cfg: HilRunConfig) -> dict:
         restart["fsw_cold_start_at_t_s"] = (fsw or {}).get("cold_start_at_t_s")
         restart["plant_safe_windows_s"] = ((plant or {}).get("commands") or {}).get("safe_windows_s")
         restart["done"] = "new_pid" in restart
+        first = next((e for e in (fsw or {}).get("events") or () if e.get("event") in ("plan-accepted",
+                                                                                      "plan-rejected")), None)
+        restart["initial_plan"] = None if first is None else (
+            f"accepted (t = {first['t_s']:.2f} s, {first['latency_s']:.2f} s wall)" if first["event"] == "plan-accepted"
+            else f"rejected at t = {first['t_s']:.2f} s: {first['reason']}")
+        report["fsw_transitions"] = ((fsw or {}).get("fsw") or {}).get("transitions")
         report["restart"] = restart
     if soak:
         report["flights"] = {"plant": (plant or {}).get("flights"), "fsw": (fsw or {}).get("flights")}

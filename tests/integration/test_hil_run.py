@@ -123,7 +123,9 @@ def test_hil_run_without_faults_matches_the_in_process_loop(tmp_path):
     assert fsw_rx["rejected"]["duplicate"] == plant["handshake_sends"] - 1
     assert proxy["plant_to_fsw"]["received"] == proxy["plant_to_fsw"]["sent"] == ticks + plant["handshake_sends"]
     # (the answer to the last sample arrives after the plant has stopped)
-    assert plant_rx["accepted"]["ACTUATOR"] == ticks and fsw_rx["sent"]["ACTUATOR"] == ticks + 1
+    # (re-sent answers to the handshake sample, when the plant took long to build, are accepted: new packets)
+    resent = rep["fsw_counters"].get("handshake_answers_resent", 0)
+    assert plant_rx["accepted"]["ACTUATOR"] == ticks + resent and fsw_rx["sent"]["ACTUATOR"] == ticks + 1 + resent
     assert plant_rx["rejected_total"] == 0
     c = rep["plant_commands"]
     assert c["fresh"] + c["held"] == ticks and c["safe"] == 0
@@ -206,9 +208,14 @@ def test_fsw_node_ground_commands_and_missing_samples(tmp_path):
         assert _recv(ground, ack(CommandCode.ARM), 10).payload.status == AckStatus.ACCEPTED
         first = _recv(plant, lambda p: True, 120)           # after the initial guidance solve
         assert first is not None and first.payload.t_s == 0.0
+        # no next sample: the answer to the handshake may have been lost, it is sent again (a new packet)
+        again = _recv(plant, lambda p: True, 5)
+        assert again is not None and again.payload.t_s == 0.0 and again.seq != first.seq
         stamps = []
 
         def collect(p):
+            if p.payload.t_s == 0.0:                        # a re-sent handshake answer still on its way
+                return False
             stamps.append(round(p.payload.t_s, 6))
             return p.payload.t_s >= k / 100 - 1e-9
 
@@ -234,6 +241,7 @@ def test_fsw_node_ground_commands_and_missing_samples(tmp_path):
         assert s["stop_reason"] == "signal SIGTERM" and s["ticks"] == 40
         assert s["counters"]["missed_ticks"] == 1 and s["link"]["lost"] == 1
         assert s["counters"]["ground_ping"] == 1 and s["counters"]["ground_set_scenario"] == 2
+        assert s["counters"]["handshake_answers_resent"] >= 1
         assert s["fsw"]["mode"] == "safe" and not _alive(s["guidance_worker"]["pid"])
     finally:
         node.kill()
@@ -274,3 +282,74 @@ def test_nodes_stop_cleanly_on_sigterm_and_release_their_ports(tmp_path, which):
                 again.bind(("127.0.0.1", p))      # released
     finally:
         node.kill()
+
+
+# ------------------------------------------------------------------------------------------------ real restart
+def test_real_fsw_restart_comes_up_cold_and_flies_on_or_goes_safe(tmp_path):
+    """The harness SIGKILLs the flight-software process group 3 s into the flight and spawns a new one: the
+    old node and its guidance worker are gone, the new node takes the plant's clock from its first sample,
+    runs the initial-plan path from that state and commands the plant again (or is in SAFE with a reason)."""
+    prof = tmp_path / "restart_at_3.toml"
+    prof.write_text('[profile]\nname = "restart_at_3"\nseed = 1\n[profile.restart]\nprocess = "fsw"\nat_s = 3.0\n')
+    t_max = 8.0
+    r = _rlv(["hil", "run", "--t-max", str(t_max), "--json", "--out", str(tmp_path / "out"), "--fault-profile",
+              str(prof)], timeout=400)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rep = json.loads(r.stdout)
+    rs = rep["restart"]
+    assert rs["done"] and rs["new_pid"] != rs["killed_pid"]
+    assert not _alive(rs["killed_pid"]) and not _alive(rs["killed_guidance_pid"])
+    assert rep["exit_codes"] == {"plant": 0, "fsw": 0, "proxy": 0} and "comparison" not in rep
+    assert rep["metrics"]["ended_by"] == "time_limit"
+    fsw = json.loads((tmp_path / "out" / "fsw_summary.json").read_text())
+    assert not _alive(fsw["guidance_worker"]["pid"])
+    t_cold = fsw["cold_start_at_t_s"]
+    assert 3.0 <= t_cold < t_max                       # the new process started on a mid-flight sample ...
+    assert fsw["counters"].get("missed_ticks", 0) < 50  # ... without replaying the ticks it never saw
+    first = fsw["events"][0]
+    assert first["t_s"] == pytest.approx(t_cold) and first["event"] in ("plan-accepted", "plan-rejected")
+    safe = [t for t in fsw["fsw"]["transitions"] if t["to"] == "safe"]
+    if first["event"] == "plan-accepted":              # flies on the fresh plan ...
+        assert fsw["fsw"]["transitions"][0]["to"] == "powered_descent" and not safe
+    else:                                              # ... or the defined safe mode, with its reason
+        assert safe and safe[0]["reason"].startswith("initial plan rejected")
+    # the plant applied its safe command while no command came, then fresh commands again
+    c = rep["plant_commands"]
+    assert c["safe_episodes"] >= 1
+    t_in, t_out = c["safe_windows_s"][0]
+    assert 3.0 <= t_in <= t_cold + 0.2 and t_out is not None and t_out < t_max
+    assert rep["link"]["plant_rx"]["resyncs"] >= 1    # the new process's command counts restart at 0
+
+
+# ------------------------------------------------------------------------------------------------ soak
+def test_soak_flies_back_to_back_flights_in_the_same_processes_and_samples_memory(tmp_path):
+    """``rlv hil soak`` with 2 s flights for ~15 s: several flights by one plant, one FSW node and one guidance
+    worker (the pids do not change), one record per flight on both sides, RSS series with their fits, the CSV
+    and the plot."""
+    out = tmp_path / "soak"
+    r = _rlv(["hil", "soak", "--minutes", "0.25", "--t-max", str(T_MAX), "--sample-s", "0.5", "--json",
+              "--out", str(out)], timeout=400)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rep = json.loads(r.stdout)
+    assert rep["exit_codes"] == {"plant": 0, "fsw": 0, "proxy": 0}
+    pf, ff = rep["flights"]["plant"], rep["flights"]["fsw"]
+    assert len(pf) >= 2 and len(ff) == len(pf)
+    ticks = int(round(T_MAX * 100))
+    assert all(f["stop_reason"] == "time_limit" and f["ticks"] == ticks for f in pf)
+    assert all(f["ticks"] == ticks + 1 and f["control_period_jitter"]["n"] > 0 for f in ff)
+    mem = rep["memory"]
+    assert len(mem["flight_starts_s"]) == len(pf)
+    for name in ("plant", "fsw", "guidance", "proxy"):
+        a = mem["all"][name]
+        assert a["n"] >= 3 and a["max_mb"] >= max(a["start_mb"], a["end_mb"]) > 0
+        assert a["slope_mb_per_min"] is not None
+    rows = (out / "memory.csv").read_text().splitlines()
+    assert rows[0] == "t_s,process,pid,rss_mb"
+    pids = {}
+    for line in rows[1:]:
+        _t, name, pid, _mb = line.split(",")
+        pids.setdefault(name, set()).add(int(pid))
+    assert all(len(v) == 1 for v in pids.values()), pids      # the same processes throughout
+    assert (out / "memory.png").stat().st_size > 1000
+    for pid in (p for v in pids.values() for p in v):
+        assert not _alive(pid)
