@@ -174,6 +174,20 @@ def _plant_config(cfg: SilConfig, base_rate_hz: float):
     return pc
 
 
+def _rest_on_pad(fsw: FlightSoftware, plant: Plant, last: SensorData, cmd, window_s: float = 3.0):
+    """After the plant's touchdown event: the vehicle rests on the pad (the plant has no ground-contact model:
+    its last measured position and attitude, zero velocity and rate), fed to the flight software until it
+    declares the landing (engine off) or ``window_s`` passes.  Returns the seconds it took, or None."""
+    dt = 1.0 / fsw.params.scheduler.base_rate_hz
+    t = last.t_s
+    for i in range(1, int(round(window_s / dt)) + 1):
+        if fsw.mode == Mode.TOUCHDOWN and cmd.thrust_n == 0.0:
+            return (i - 1) * dt
+        rest = SensorData(t + i * dt, last.m_kg, last.r_I_m, (0.0, 0.0, 0.0), last.q_BI, (0.0, 0.0, 0.0))
+        cmd = fsw.step(rest)
+    return None
+
+
 def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
     """Fly one closed-loop re-entry; returns the summary (the ``rlv sim --json`` fields and more)."""
     cfg = cfg or SilConfig()
@@ -232,6 +246,7 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
         cmd = fsw.step(feed)
         if ticks % rec_div == 0 or plant.done:
             truth.append(plant.telemetry_row())
+    landed_after_s = _rest_on_pad(fsw, plant, sens, cmd) if plant.summary()["event"] == "touchdown" else None
     ps = plant.summary()
     fs = fsw.summary()
     m_pred = fs["predicted_final_mass_kg"]
@@ -264,6 +279,7 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
         "task_errors": fs["task_errors"],
         "faults_injected": {"guidance": fsw.solver.injected, "sensor_windows": len(sensor_faults)},
         "transitions": fs["transitions"],
+        "landed_detected_after_s": landed_after_s,
         "plant_clip_counts": ps.get("clip_counts", dict(plant.clip_counts)),
         "wall_time_s": time.perf_counter() - wall0,
     }

@@ -1,9 +1,10 @@
 """Closed loop (ground_sim.sil, ``rlv sim``): the real plant and the flight software on one simulated clock.
 
-Bounds reached by the nominal SCVxTime1 flight (drag model, no wind), deterministic on this machine:
-lateral error 0.4 m, touchdown speed 1.8 m/s, tilt 3.2 deg, final mass 4.8 % below the last plan's prediction
-(the terminal phase's hover and final descent cost more than the plan's burn).  Asserted: the issue's goal
-(10 m, 2 m/s), a touchdown upright, and the final mass within 6 % of the prediction.
+Asserted for the nominal flight of ``rlv sim`` (its default case LosslessTime2, drag model, no wind; the
+set-1 minimum-time cases land as precisely but end about 4 % below their plan's mass: their terminal burn
+starts with a larger divert left): the issue's goal (10 m, 2 m/s, the final mass
+within 3 % of the last accepted plan's prediction), a touchdown upright, and the flight software declaring the
+landing (engine off) once the vehicle rests on the pad.
 """
 import json
 import subprocess
@@ -27,7 +28,7 @@ def rlv(*args):
 
 def test_nominal_closed_loop_flight_lands(tmp_path):
     out = tmp_path / "sim"
-    p = rlv("sim", "--case", "SCVxTime1", "--json", "--out", str(out))
+    p = rlv("sim", "--deterministic", "--json", "--out", str(out))
     assert p.returncode == 0, p.stderr
     s = json.loads(p.stdout)
     assert set(REQUIRED) <= set(s)
@@ -35,7 +36,7 @@ def test_nominal_closed_loop_flight_lands(tmp_path):
     assert s["lateral_error_m"] <= 10.0
     assert s["final_speed_m_s"] <= 2.0
     assert s["tilt_at_touchdown_deg"] < 8.0
-    assert abs(s["final_mass_error_pct"]) <= 6.0
+    assert abs(s["final_mass_error_pct"]) <= 3.0
     assert s["final_mass_kg"] > 2750.0
     assert s["guidance_updates"] >= 3 and s["task_errors"] == {}
     assert [t["to"] for t in s["transitions"]] == ["powered_descent", "terminal", "touchdown"]
@@ -45,7 +46,10 @@ def test_nominal_closed_loop_flight_lands(tmp_path):
         assert (out / name).stat().st_size > 0, name
     tel = np.genfromtxt(out / "telemetry.csv", delimiter=",", names=True)
     assert np.allclose(np.diff(tel["t_s"]), 0.1)
-    assert tel["t_s"][-1] == pytest.approx(s["touchdown_time_s"], abs=0.1)
+    # the flight software declares the landing (at rest on the pad, engine off) within its confirmation time
+    landed_s = s["landed_detected_after_s"]
+    assert landed_s is not None and landed_s <= 1.5
+    assert s["touchdown_time_s"] - 0.1 <= tel["t_s"][-1] <= s["touchdown_time_s"] + landed_s + 0.1
     # the plan was followed: during powered descent the flown altitude stays near the reference
     pd = tel["mode"] == 1
     assert np.max(np.abs(tel["r_x_m"][pd] - tel["ref_r_x_m"][pd])) < 300.0
