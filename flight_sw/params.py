@@ -197,6 +197,12 @@ class FswParams:
         _require(g.worst_case_latency_s < 1.0 / s.guidance_rate_hz,
                  "guidance.worst_case_latency_s: must be shorter than the guidance period")
 
+    def deterministic(self) -> "FswParams":
+        """A copy with ``guidance.budget_mode = "iterations"``: SCvx bounded by its iteration cap, plans released
+        after the worst-case latency -- the same flight on any machine and under any load."""
+        import dataclasses
+        return dataclasses.replace(self, guidance=dataclasses.replace(self.guidance, budget_mode="iterations"))
+
 
 def fsw_path(name: str = "fsw.toml") -> Path:
     return data_path(name, "flight_sw")

@@ -302,9 +302,10 @@ class Guidance:
     weight_set_2: Weights
     w_m: float = 1.0             # Eq. 26
     tol_cax: float = 1e-3        # Eq. 31 fixed point: largest change of c_ax per node
-    # a plan whose steps are all rejected at the minimum trust radius is accepted as converged (a stall at a
-    # kink of the state-triggered constraint, typically) if its defects are under this (scaled; 1e-4 is
-    # 1 m, 0.1 m/s, 1.4 kg for the reference problem)
+    # a stall is accepted as converged if its defects are under this (scaled; 1e-4 is 1 m, 0.1 m/s, 1.4 kg for
+    # the reference problem): steps all rejected at the minimum trust radius (a kink of the state-triggered
+    # constraint, typically), or accepted steps that no longer move (under tol_step / tol_sigma) while the
+    # defects stop decreasing (a linearisation whose best point keeps a small virtual control)
     tol_virtual_stall: float = 1e-4
     w_T: float = 1.0             # Eq. 26
     trust_radius_init: float = 1.0     # hard cap on Delta[k] (scaled), adapted by the ratio test

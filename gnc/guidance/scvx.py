@@ -10,7 +10,8 @@ against the subproblem's prediction ``L(z) = cost(z) + w_nu |nu|_2 + w_beta sum 
 The paper's penalised trust region (Eqs. 19-21, weights of Table 1) sits inside the subproblem; on top of it a
 hard radius ``Delta[k] <= R`` grows or shrinks with the ratio ``rho = (J_ref - J_new) / (J_ref - L_new)`` and
 rejected candidates are discarded.  Termination: defects under ``tol_virtual`` and step under ``tol_step`` /
-``tol_sigma`` (converged), the iteration cap (max-iterations), or the wall-clock budget (budget-exceeded;
+``tol_sigma`` (converged; also when the steps stop moving while the defects stall under
+``tol_virtual_stall``), the iteration cap (max-iterations), or the wall-clock budget (budget-exceeded;
 Clarabel's ``time_limit`` is set from what is left).
 
 Aero-aware guidance (Eq. 31): ``c_ax`` per node is evaluated on the reference and held fixed while SCvx
@@ -426,8 +427,10 @@ class SCvxGuidance:
                 ws_ref, ws_cand = ws_cand, ws_ref
                 self._stc_h, self._stc_h_cand = self._stc_h_cand, self._stc_h
             # a small step only means convergence while the trust region is not what keeps it small
-            if (accepted and dmax < s.tol_virtual and step < s.tol_step and dsig < s.tol_sigma
-                    and step < 0.5 * history[-1].trust_radius):
+            still = accepted and step < s.tol_step and dsig < s.tol_sigma and step < 0.5 * history[-1].trust_radius
+            stalled = (still and dmax < s.tol_virtual_stall and len(history) > 1
+                       and dmax > 0.9 * history[-2].defect_max)
+            if still and (dmax < s.tol_virtual or stalled):
                 if self.cax_function is not None and self._update_cax(X):
                     # Eq. 31: c_ax moved with the converged trajectory -- re-linearise and go on
                     t0 = time.perf_counter()
@@ -435,7 +438,8 @@ class SCvxGuidance:
                     t_disc = time.perf_counter() - t0
                     J_ref, _, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
                     continue
-                status, msg = "converged", f"converged in {it} iterations"
+                status, msg = "converged", (f"converged in {it} iterations" if dmax < s.tol_virtual else
+                                            f"converged in {it} iterations (defects stalled at {dmax:.1e})")
                 break
             if not accepted and history[-1].trust_radius <= s.trust_radius_min:
                 # rejected at the smallest radius: the same subproblem would come back -- stop here

@@ -55,11 +55,8 @@ def config_from_args(args):
         t_max = args.t_max
     fsw = None
     if getattr(args, "deterministic", False):
-        import dataclasses
-
         from flight_sw.params import load_fsw
-        fsw = load_fsw()
-        fsw = dataclasses.replace(fsw, guidance=dataclasses.replace(fsw.guidance, budget_mode="iterations"))
+        fsw = load_fsw().deterministic()
     return SilConfig(case=args.case, aero=args.aero, wind=args.wind, seed=args.seed, aero_aware=args.aero_aware,
                      scenario=scenario, t_max_s=t_max, faults=tuple(faults), control_rate_hz=args.rate, fsw=fsw)
 

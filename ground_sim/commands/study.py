@@ -42,6 +42,9 @@ def register(sub) -> None:
     p.add_argument("--t-max", dest="t_max", type=float, default=200.0)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=Path, default=None, help="write study.json / study.csv and per-flight artefacts")
+    p.add_argument("--deterministic", action="store_true",
+                   help="as rlv sim --deterministic: guidance bounded by its iteration cap (the same table on any "
+                        "machine and under any load)")
     p.set_defaults(func=run)
 
 
@@ -54,10 +57,12 @@ def run(args) -> int:
     from ground_sim.cli import emit
     from ground_sim.commands.sim import _jsonable, landed, write_artefacts
     from ground_sim.sil import SilConfig, run_sil
+    from flight_sw.params import load_fsw
+    fsw = load_fsw().deterministic() if args.deterministic else None
     rows = []
     for fig, aero, case in rows_for(args.figure):
         cfg = SilConfig(case=case, aero=aero, wind=args.wind, seed=args.seed, aero_aware=(fig == "9"),
-                        t_max_s=args.t_max)
+                        t_max_s=args.t_max, fsw=fsw)
         res = run_sil(cfg)
         s = res.summary
         pm, pl, pv = PAPER[(fig, case)]
@@ -66,6 +71,7 @@ def run(args) -> int:
                      "final_speed_m_s": s["final_speed_m_s"], "ended_by": s["ended_by"],
                      "final_mass_error_pct": s["final_mass_error_pct"], "guidance_updates": s["guidance_updates"],
                      "guidance_rejected": s["guidance_rejected"], "landing_goal_met": landed(s),
+                     "mass_goal_met": s["final_mass_error_pct"] is not None and abs(s["final_mass_error_pct"]) <= 3.0,
                      "paper_final_mass_kg": pm, "paper_lateral_error_m": pl, "paper_final_speed_m_s": pv})
         if args.out:
             write_artefacts(Path(args.out) / f"fig{fig}_{case}", res)
@@ -78,12 +84,13 @@ def run(args) -> int:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(_jsonable(rows))
-    head = (f"{'fig':>3} {'case':<14} {'aero':<6} | {'m_f [kg]':>9} {'e_lat [m]':>9} {'v_f [m/s]':>9} "
-            f"{'ended by':<12} | paper: {'m_f':>6} {'e_lat':>6} {'v_f':>5}")
+    head = (f"{'fig':>3} {'case':<14} {'aero':<6} | {'m_f [kg]':>9} {'vs plan':>7} {'e_lat [m]':>9} "
+            f"{'v_f [m/s]':>9} {'ended by':<12} | paper: {'m_f':>6} {'e_lat':>6} {'v_f':>5}")
     lines = [head, "-" * len(head)]
     for r in rows:
+        dm = r["final_mass_error_pct"]
         lines.append(f"{r['figure']:>3} {r['case']:<14} {r['aero']:<6} | {r['final_mass_kg']:9.0f} "
-                     f"{r['lateral_error_m']:9.1f} {r['final_speed_m_s']:9.2f} {r['ended_by']:<12} | "
+                     f"{(f'{dm:+.1f} %' if dm is not None else '-'):>7} {r['lateral_error_m']:9.1f} {r['final_speed_m_s']:9.2f} {r['ended_by']:<12} | "
                      f"       {r['paper_final_mass_kg']:6.0f} {r['paper_lateral_error_m']:6.0f} "
                      f"{r['paper_final_speed_m_s']:5.1f}")
     if args.out:

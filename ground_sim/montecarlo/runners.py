@@ -152,15 +152,12 @@ def fly_closed_loop(inputs):
     The dispersed truth goes in through ``SilConfig.perturb`` (applied before the first sensor sample, so the
     first plan is computed from the dispersed initial state).
     """
-    import dataclasses
-
     from flight_sw.params import load_fsw
     from ground_sim import sil
     kw = parse_closed_loop_case(inputs.case)
-    fsw = load_fsw()
     # deterministic guidance (iteration cap, simulated worst-case latency): the same run gives the same
     # flight whatever the machine's load, worker count or executor
-    fsw = dataclasses.replace(fsw, guidance=dataclasses.replace(fsw.guidance, budget_mode="iterations"))
+    fsw = load_fsw().deterministic()
     return sil.run_sil(sil.SilConfig(**kw, fsw=fsw, perturb=inputs.apply)), "perturb"
 
 

@@ -202,3 +202,30 @@ def test_pluggable_subsolver_runs_the_same_loop():
     assert [h.accepted for h in again.history] == [h.accepted for h in ref.history]
     assert abs(again.tof_s - ref.tof_s) < 1e-6 * ref.tof_s
     assert [s[0] for s in seen] == list(range(1, again.iterations + 1))
+
+
+def _stalled_replan(**settings):
+    """The SCVxTime1 re-plan of the nominal closed loop at t = 60 s (state and warm start recorded from the
+    flight, tests/data/replan_stall_scvxtime1.npz): its best linearisation keeps defects of ~9e-5 in the
+    first interval, however many iterations run."""
+    import dataclasses
+    from pathlib import Path
+
+    from gnc import config
+    from gnc.guidance.cases import get_case
+    d = np.load(Path(__file__).resolve().parents[1] / "data" / "replan_stall_scvxtime1.npz")
+    sc = dataclasses.replace(config.load_scenario(), q_max_pa=3000.0, alpha_max_deg=5.0)   # the FSW's STC
+    g = dataclasses.replace(config.load_guidance(), **settings)
+    pr = GuidanceProblem(config.load_vehicle(), config.load_environment(), sc, g, get_case("SCVxTime1"), 30)
+    return pr, SCvxGuidance(pr).solve(d["x0"], True, reference=(d["X"], d["U"], float(d["sigma"])))
+
+
+def test_a_stationary_plan_with_stalled_small_defects_is_converged():
+    pr, r = _stalled_replan()
+    assert r.converged and "stalled" in r.message and r.iterations < 10
+    d = r.history[-1].defect_max
+    assert pr.settings.tol_virtual < d < pr.settings.tol_virtual_stall
+    assert r.X[-1, 0] > pr.vehicle.mass.dry_mass_kg and r.sigma_s > 0
+    # the same stall above the stall tolerance is not converged: the loop runs to its cap
+    _pr, r2 = _stalled_replan(tol_virtual_stall=0.5 * d, max_iterations=15)
+    assert r2.status == "max-iterations" and r2.iterations == 15
