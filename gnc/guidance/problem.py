@@ -11,6 +11,8 @@
 """
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -177,10 +179,13 @@ def angle_of_attack(X: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------- costs
+@functools.lru_cache(maxsize=16)
 def trapezoid_weights(K: int) -> np.ndarray:
-    """Weights of the full trapezoid rule on K uniform nodes of a unit interval (Eq. 25, see note)."""
+    """Weights of the full trapezoid rule on K uniform nodes of a unit interval (Eq. 25, see note); one
+    read-only array per K (the SCvx merit evaluates it every iteration)."""
     w = np.full(K, 1.0 / (K - 1))
     w[0] = w[-1] = 0.5 / (K - 1)
+    w.flags.writeable = False
     return w
 
 

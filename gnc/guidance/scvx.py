@@ -62,6 +62,23 @@ class IterationRecord:
     t_clarabel_s: float      # Clarabel's own reported solve time
 
 
+class _Trajectory:
+    """Preallocated ``(X, U, Gamma)`` of one trajectory of the loop (the reference or the candidate)."""
+
+    def __init__(self, K: int, lossless: bool):
+        self.X = np.empty((K, NX))
+        self.U = np.empty((K, NU))
+        self.G = np.empty(K) if lossless else None
+
+    def load(self, X, U, sigma, Gamma):
+        """Copy a starting trajectory in; returns ``(X, U, sigma, Gamma)`` on this buffer's arrays."""
+        self.X[:] = X
+        self.U[:] = U
+        if Gamma is not None:
+            self.G[:] = Gamma
+        return self.X, self.U, sigma, (self.G if Gamma is not None else None)
+
+
 @dataclass
 class SubSolution:
     """What the SCvx loop needs from a solved subproblem (scaled variables), whatever solved it."""
@@ -82,12 +99,18 @@ def clarabel_subsolution(L: Layout, sol) -> SubSolution:
     """Adapter from a Clarabel solution of our layout; an inaccurate but finite iterate stays usable (the
     ratio test judges it)."""
     status = str(sol.status)
-    z = np.asarray(sol.x)
+    z = np.asarray(sol.x)            # Clarabel hands its solution over as a new list: the one copy per solve
     usable = "Solved" in status or (status in _INACCURATE and bool(np.all(np.isfinite(z))))
     return SubSolution(
-        status, usable, z[L.iX], z[L.iU], z[L.iG] if L.st.lossless else None, float(z[L.isig]),
-        float(np.linalg.norm(virtual_control(L, sol.s))), float(np.sum(z[L.ibeta])) if L.st.stc else 0.0,
-        int(sol.iterations), float(sol.solve_time), float(sol.obj_val))
+        status, usable, _block(z, L.iX), _block(z, L.iU), _block(z, L.iG) if L.st.lossless else None,
+        float(z[L.isig]), float(np.linalg.norm(virtual_control(L, sol.s))),
+        float(np.sum(z[L.ibeta])) if L.st.stc else 0.0, int(sol.iterations), float(sol.solve_time),
+        float(sol.obj_val))
+
+
+def _block(z: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The variables ``idx`` of ``z`` as a view (blocks of the layout are consecutive, see ``build_layout``)."""
+    return z[int(idx.flat[0]):int(idx.flat[-1]) + 1].reshape(idx.shape)
 
 
 @dataclass
@@ -156,6 +179,11 @@ class _Instance:
         self.P = sp.csc_matrix((self.layout.n, self.layout.n))
         self.cones = _cones(self.layout)
         self.settings = _clarabel_settings(problem)
+        # views of b: the centre rows of the trust-region cones (Eq. 19), one block of 1 + n rows per node
+        L = self.layout
+        self.b_trx = self.b[L.r_trx[0]:L.r_trx[0] + L.st.K * (1 + NX)].reshape(L.st.K, 1 + NX)[:, 1:]
+        self.b_tru = self.b[L.r_tru[0]:L.r_tru[0] + L.st.K * (1 + NU)].reshape(L.st.K, 1 + NU)[:, 1:]
+        assert np.all(np.diff(L.r_trx) == 1 + NX) and np.all(np.diff(L.r_tru) == 1 + NU)
         self.solver = None
         self.setups = 0
 
@@ -192,6 +220,14 @@ class SCvxGuidance:
         self._stc_h_cand = np.zeros(K)
         p = problem.params
         self._atm = np.array([p[P_ATM], p[P_RHO0], p[P_P0], p[P_HSCALE]])
+        # loop buffers (the iteration allocates no arrays of its own): scaled reference, defects, step, and
+        # two trajectory buffers -- the reference and the candidate, swapped when a candidate is accepted
+        self._Xh, self._Uh = np.empty((K, NX)), np.empty((K, NU))
+        self._d, self._d_abs = np.empty((K - 1, NX)), np.empty((K - 1, NX))
+        self._dX, self._dU = np.empty((K, NX)), np.empty((K, NU))
+        self._nx, self._nu = np.empty(K), np.empty(K)
+        self._h_pos = np.empty(K)
+        self._traj = [_Trajectory(K, problem.case.lossless), _Trajectory(K, problem.case.lossless)]
         self.cax_function = None   # aero-aware guidance (Eq. 31): callable(X) -> c_ax per node
         # solver backend: None = our assembled Clarabel problem; else callable(Subproblem, tol, time_left_s)
         # -> SubSolution (the CVXPY baselines of bench/ plug in here and run the very same loop)
@@ -223,7 +259,11 @@ class SCvxGuidance:
         return self._instances[q0_fixed]
 
     def _defects(self, ws: Workspace, X: np.ndarray) -> np.ndarray:
-        return (X[1:] - ws.x_prop) / self.dx[None, :]
+        """Scaled defects ``(x_{k+1} - x_prop_k) / dx`` into the loop buffer (valid until the next call)."""
+        d = self._d
+        np.subtract(X[1:], ws.x_prop, out=d)
+        d /= self.dx
+        return d
 
     def _stc(self, X, hout):
         pr = self.problem
@@ -236,8 +276,11 @@ class SCvxGuidance:
         w = pr.weights
         cost = objective(pr, X, U, sigma, Gamma)
         d = self._defects(ws, X)
-        stc_pen = pr.settings.stc_buffer_weight * float(np.sum(np.maximum(h_stc, 0.0))) if pr.settings.stc_enable else 0.0
-        return cost + w.w_nu * float(np.linalg.norm(d)) + stc_pen, cost, float(np.max(np.abs(d)))
+        stc_pen = 0.0
+        if pr.settings.stc_enable:
+            stc_pen = pr.settings.stc_buffer_weight * float(np.sum(np.maximum(h_stc, 0.0, out=self._h_pos)))
+        d_max = float(np.max(np.abs(d, out=self._d_abs)))
+        return cost + w.w_nu * float(np.linalg.norm(d)) + stc_pen, cost, d_max
 
     def _starting_reference(self, x0, xf, q0_fixed, reference):
         """``(X, U, sigma, Gamma)`` to start from: the cold guess or the given reference, pinned to ``x0``
@@ -262,12 +305,25 @@ class SCvxGuidance:
         Gamma = np.linalg.norm(U, axis=1) if pr.case.lossless else None
         return X, U, sigma, Gamma
 
-    def _physical(self, sub: "SubSolution"):
-        """Physical candidate ``(X, U, sigma, Gamma)``, ``|nu|_2`` and ``sum beta`` of a sub-solution."""
+    def _physical(self, sub: "SubSolution", out: "_Trajectory"):
+        """Physical candidate ``(X, U, sigma, Gamma)`` of a sub-solution, written into ``out``'s arrays, with
+        ``|nu|_2`` and ``sum beta``."""
         sc = self.problem.scaling
-        Gc = sub.Gamma_hat * sc.u if sub.Gamma_hat is not None else None
-        return (sub.X_hat * self.dx[None, :], sub.U_hat * sc.u, sub.sigma_hat * sc.sigma, Gc, sub.nu_norm,
-                sub.beta_sum)
+        np.multiply(sub.X_hat, self.dx, out=out.X)
+        np.multiply(sub.U_hat, sc.u, out=out.U)
+        Gc = np.multiply(sub.Gamma_hat, sc.u, out=out.G) if sub.Gamma_hat is not None else None
+        return out.X, out.U, sub.sigma_hat * sc.sigma, Gc, sub.nu_norm, sub.beta_sum
+
+    def _step(self, Xc, Uc, X, U) -> float:
+        """``max_k |dx_k| + |du_k|`` (scaled) between a candidate and the reference."""
+        dX, dU, nx, nu = self._dX, self._dU, self._nx, self._nu
+        np.subtract(Xc, X, out=dX)
+        dX /= self.dx
+        np.subtract(Uc, U, out=dU)
+        dU /= self.problem.scaling.u
+        np.sqrt(np.add.reduce(np.multiply(dX, dX, out=dX), axis=1, out=nx), out=nx)
+        np.sqrt(np.add.reduce(np.multiply(dU, dU, out=dU), axis=1, out=nu), out=nu)
+        return float(np.max(np.add(nx, nu, out=nx)))
 
     def _next_radius(self, radius: float, rho: float, accepted: bool) -> float:
         """Hard trust radius after the ratio test: halve on rejection or poor agreement, double on good."""
@@ -292,8 +348,8 @@ class SCvxGuidance:
         sc = pr.scaling
         dx, du, ds = self.dx, sc.u, sc.sigma
         data, b, c = inst.data, inst.b, inst.c
-        Xh = X / dx
-        Uh = U / du
+        Xh = np.divide(X, dx, out=self._Xh)
+        Uh = np.divide(U, du, out=self._Uh)
         write_dynamics(data, b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, ws.A, ws.Bm, ws.Bp, ws.S, ws.z, dx, du, ds)
         write_linearisations(data, b, Xh, Uh, L.qn_nodes, L.pQN, L.r_qn, L.pTay, L.r_tay, pr.consts.t_min_hat)
         # boundary conditions
@@ -309,8 +365,8 @@ class SCvxGuidance:
         b[L.r_radius] = radius
         b[L.r_sig_tr] = sigma / ds
         b[L.r_sig_tr + 1] = -sigma / ds
-        b[L.r_trx[:, None] + 1 + np.arange(NX)[None, :]] = -Xh
-        b[L.r_tru[:, None] + 1 + np.arange(NU)[None, :]] = -Uh
+        np.negative(Xh, out=inst.b_trx)
+        np.negative(Uh, out=inst.b_tru)
         if L.st.slew:
             lim = pr.vehicle.engine.thrust_slew_max_n_s * sigma / (pr.K - 1) / du
             if L.st.lossless:
@@ -353,7 +409,8 @@ class SCvxGuidance:
         start = self._starting_reference(x0, xf, q0_fixed, reference)
         if isinstance(start, str):
             return self._result("invalid-input", start, None, [], t_start)
-        X, U, sigma, Gamma = start
+        ref, spare = self._traj
+        X, U, sigma, Gamma = ref.load(*start)
 
         inst = self.instance(q0_fixed)
         L = inst.layout
@@ -399,7 +456,7 @@ class SCvxGuidance:
                 else:
                     status, msg = "solver-failed", f"the subproblem solver returned {sstat} at iteration {it}"
                 break
-            Xc, Uc, sig_c, Gc, nu_norm, beta_sum = self._physical(sub)
+            Xc, Uc, sig_c, Gc, nu_norm, beta_sum = self._physical(sub, spare)
             # candidate evaluation: discretise there (re-used as the next linearisation if accepted).  The
             # aero-aware c_ax (Eq. 31) stays lagged at the reference during the ratio test, as in the paper.
             t0 = time.perf_counter()
@@ -412,9 +469,7 @@ class SCvxGuidance:
             pred = J_ref - L_c
             actual = J_ref - J_c
             rho = actual / pred if abs(pred) > 1e-12 else (1.0 if actual >= -1e-12 else -1.0)
-            dXh = (Xc - X) / self.dx[None, :]
-            dUh = (Uc - U) / pr.scaling.u
-            step = float(np.max(np.linalg.norm(dXh, axis=1) + np.linalg.norm(dUh, axis=1)))
+            step = self._step(Xc, Uc, X, U)
             dsig = abs(sig_c - sigma) / max(sigma, 1e-9)
             accepted = rho >= s.rho_reject
             history.append(IterationRecord(it, cost_c, J_c, L_c, rho, accepted, nu_norm, dmax, step, radius,
@@ -425,6 +480,7 @@ class SCvxGuidance:
             if accepted:
                 X, U, sigma, Gamma, J_ref, d_ref = Xc, Uc, sig_c, Gc, J_c, dmax
                 ws_ref, ws_cand = ws_cand, ws_ref
+                ref, spare = spare, ref
                 self._stc_h, self._stc_h_cand = self._stc_h_cand, self._stc_h
             # a small step only means convergence while the trust region is not what keeps it small
             still = accepted and step < s.tol_step and dsig < s.tol_sigma and step < 0.5 * history[-1].trust_radius
@@ -451,7 +507,10 @@ class SCvxGuidance:
                                                      f"iterations with defects {d_ref:.1e}")
                 break
         self._ws = [ws_ref, ws_cand]
-        return self._result(status, msg, (X, U, Gamma, sigma), history, t_start)
+        self._traj = [ref, spare]
+        # the result owns its arrays (the loop buffers are re-used by the next solve)
+        return self._result(status, msg, (X.copy(), U.copy(), None if Gamma is None else Gamma.copy(), sigma),
+                            history, t_start)
 
     # ------------------------------------------------------------------ one subproblem, exposed
     def first_subproblem(self, x0, q0_fixed: bool = False, reference=None, radius: float | None = None,
