@@ -48,7 +48,8 @@ import numpy as np
 from flight_sw.guidance_task import GuidanceWorker
 from flight_sw.hil.link import UdpEndpoint
 from flight_sw.hil.packets import (APID, AckStatus, CommandAck, CommandCode, Telemetry, TelemetryFlag)
-from flight_sw.hil.runtime import DEFAULT_PORTS, LOOPBACK, StopFlag, format_addr, jitter_summary, write_ready
+from flight_sw.hil.runtime import (DEFAULT_PORTS, LOOPBACK, StopFlag, format_addr, jitter_summary, reset_scheduler,
+                                   set_realtime, write_ready)
 from gnc.interfaces import SensorData
 
 __all__ = ["FswNodeConfig", "AsyncGuidanceWorker", "build_flight_software", "fsw_params", "run_fsw_node",
@@ -86,6 +87,7 @@ class FswNodeConfig:
     idle_timeout_s: float = 2.0
     wait_first_s: float = 120.0        # wall s to wait for the first sample
     multi_flight: bool = False         # a SENSOR(t = 0) after a flight starts the next one (a soak)
+    rt_priority: int = 0               # > 0: the node's control loop under SCHED_FIFO (not the guidance worker)
 
     def validate(self):
         if self.guidance not in ("process", "thread"):
@@ -94,6 +96,8 @@ class FswNodeConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"fsw node: {name} must be a positive number, got {v!r}")
+        if not 0 <= self.rt_priority <= 99:
+            raise ValueError(f"fsw node: rt_priority must be in [0, 99], got {self.rt_priority!r}")
         if not 0 <= self.guidance_nice <= 19:
             raise ValueError(f"fsw node: guidance_nice must be in [0, 19], got {self.guidance_nice!r}")
         if not (self.grace >= 0 and math.isfinite(self.grace)):
@@ -171,6 +175,14 @@ def _guidance_server(conn, solver, K, nice: int = 0):
     In a worker process ``nice`` lowers its scheduling priority below the control loop's (as a flight computer
     runs guidance below control)."""
     from gnc.guidance.reference import warm_start
+    reset_scheduler()          # never real-time (this process or thread): the control loop may be, fork inherits it
+    if threading.current_thread() is threading.main_thread():
+        # a worker process: Ctrl-C / SIGTERM to the process group are for the node, which stops this worker
+        # through the pipe (then terminate / kill) -- dying with the node made its last request a rejected
+        # "worker lost" plan in the node's summary
+        import signal
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
     if nice:
         try:
             import os
@@ -607,6 +619,7 @@ def run_fsw_node(cfg: FswNodeConfig | None = None, *, out_dir=None, ready_file=N
     cfg = cfg or FswNodeConfig()
     cfg.validate()
     node = _Node(cfg)
+    realtime = set_realtime(cfg.rt_priority) if cfg.rt_priority else "off"
     wall0 = time.perf_counter()
     stop_reason = None
     try:
@@ -679,6 +692,7 @@ def run_fsw_node(cfg: FswNodeConfig | None = None, *, out_dir=None, ready_file=N
                 node.worker.poll()
         summary = node.summary(stop_reason, time.perf_counter() - wall0)
         summary["cpu_time_s"] = time.process_time()           # this process (the control loop), not the worker
+        summary["realtime"] = realtime
     finally:
         node.close()
     if out_dir is not None:

@@ -14,7 +14,7 @@ import numpy as np
 from flight_sw.hil.link import LinkError, check_address
 
 __all__ = ["DEFAULT_PORTS", "parse_addr", "format_addr", "StopFlag", "write_ready", "read_ready",
-           "jitter_summary", "sleep_until", "LOOPBACK"]
+           "jitter_summary", "sleep_until", "LOOPBACK", "set_realtime", "reset_scheduler"]
 
 LOOPBACK = "127.0.0.1"
 # default UDP ports of a stand-alone bench (``rlv hil run`` picks free ports instead)
@@ -112,3 +112,26 @@ def sleep_until(deadline: float, clock=time.monotonic, wait=None) -> float:
 
 def finite_or_none(x):
     return None if x is None or not math.isfinite(x) else float(x)
+
+
+def set_realtime(priority: int) -> str:
+    """Run the calling thread under ``SCHED_FIFO`` at ``priority`` (1..99), as a HIL rig runs its control loops;
+    returns what happened (``"SCHED_FIFO <p>"`` or ``"refused: <reason>"`` -- it needs CAP_SYS_NICE).  The
+    loops block in ``select`` between ticks, and the kernel's RT throttling (``sched_rt_runtime_us``) keeps a
+    share of every core for ordinary processes."""
+    if not 1 <= int(priority) <= 99:
+        raise ValueError(f"realtime priority must be in [1, 99], got {priority!r}")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (OSError, AttributeError) as exc:
+        return f"refused: {exc}"
+    return f"SCHED_FIFO {int(priority)}"
+
+
+def reset_scheduler() -> None:
+    """Back to ``SCHED_OTHER`` (a process forked from a real-time loop, e.g. the guidance worker)."""
+    try:
+        if os.sched_getscheduler(0) != os.SCHED_OTHER:
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (OSError, AttributeError):   # pragma: no cover
+        pass

@@ -61,6 +61,8 @@ def register(subparsers) -> None:
                    help="back-to-back flights in this process (0: until --soak elapses; default 1)")
     p.add_argument("--soak", type=float, default=None, metavar="S",
                    help="wall s after which no new flight starts (with --flights 0)")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="P",
+                   help="run the loop under SCHED_FIFO at priority P (1-99; needs CAP_SYS_NICE; default 0: off)")
     p.add_argument("--timeout", type=float, default=900.0, help="wall s, whole run")
     _common(p)
     p.set_defaults(func=run_plant)
@@ -78,6 +80,8 @@ def register(subparsers) -> None:
                    help="verification mode: a tick at a plan's release time waits for the solve (not real time)")
     p.add_argument("--timeout", type=float, default=900.0, help="wall s, whole run")
     p.add_argument("--idle-timeout", type=float, default=2.0, help="wall s without sensor data that ends the run")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="P",
+                   help="run the loop under SCHED_FIFO at priority P (1-99; needs CAP_SYS_NICE; default 0: off)")
     p.add_argument("--multi-flight", action="store_true",
                    help="a sensor sample at t = 0 after a flight starts the next one (cold flight software, "
                         "same process and guidance worker: a soak)")
@@ -94,6 +98,8 @@ def register(subparsers) -> None:
     p.add_argument("--listen-fsw", default=_addr(DEFAULT_PORTS["proxy_fsw"]),
                    help="address the flight software sends to")
     p.add_argument("--timeout", type=float, default=3600.0, help="wall s before the proxy exits by itself")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="P",
+                   help="run the loop under SCHED_FIFO at priority P (1-99; needs CAP_SYS_NICE; default 0: off)")
     _common(p)
     p.set_defaults(func=run_proxy)
 
@@ -110,6 +116,9 @@ def register(subparsers) -> None:
                    help="verification mode, not real time: the plant steps as soon as each answer arrives and "
                         "the flight software waits for a plan due for release (SIL-equivalent timing)")
     p.add_argument("--no-compare", action="store_true", help="skip the in-process (SIL) comparison run")
+    p.add_argument("--realtime", action="store_true",
+                   help="plant, proxy and flight-software loops under SCHED_FIFO (priority 10; the guidance worker "
+                        "stays time-shared); needs CAP_SYS_NICE")
     _common(p, ready=False)
     p.set_defaults(func=run_run)
 
@@ -121,6 +130,9 @@ def register(subparsers) -> None:
     p.add_argument("--fault-seed", type=int, default=None, help="override the profile's seed")
     p.add_argument("--guidance", default="process", choices=("process", "thread"), help="guidance worker kind")
     p.add_argument("--stale-timeout", type=float, default=0.1, help="plant safe-command timeout, simulated s")
+    p.add_argument("--realtime", action="store_true",
+                   help="plant, proxy and flight-software loops under SCHED_FIFO (priority 10; the guidance worker "
+                        "stays time-shared); needs CAP_SYS_NICE")
     _common(p, ready=False)
     p.set_defaults(func=run_soak)
 
@@ -152,7 +164,7 @@ def run_plant(args) -> int:
     cfg = PlantNodeConfig(rate_hz=rate, speed=args.speed, bind=parse_addr(args.bind, "--bind"),
                           fsw=parse_addr(args.fsw, "--fsw"), stale_timeout_s=args.stale_timeout,
                           wait_first_s=args.wait_first, timeout_s=args.timeout, lockstep=args.lockstep,
-                          flights=args.flights, soak_s=args.soak)
+                          flights=args.flights, soak_s=args.soak, rt_priority=args.rt_priority)
     s = run_plant_node(sens0, factory, cfg, out_dir=args.out, ready_file=args.ready_file,
                        truth_columns=TELEMETRY_COLUMNS)
     c, ps = s["commands"], s["plant"] or {}
@@ -180,7 +192,8 @@ def run_fsw(args) -> int:
                         ground=parse_addr(args.ground, "--ground") if args.ground else None, guidance=args.guidance,
                         guidance_nice=args.guidance_nice,
                         wait_arm=args.wait_arm, sync_guidance=args.sync_guidance, timeout_s=args.timeout,
-                        idle_timeout_s=args.idle_timeout, multi_flight=args.multi_flight)
+                        idle_timeout_s=args.idle_timeout, multi_flight=args.multi_flight,
+                        rt_priority=args.rt_priority)
     s = run_fsw_node(cfg, out_dir=args.out, ready_file=args.ready_file)
     fs = s["fsw"]
     human = "\n".join([
@@ -206,7 +219,7 @@ def run_proxy(args) -> int:
     prof = load_profile(args.profile, args.seed)
     s = _run(prof, parse_addr(args.plant, "--plant"), parse_addr(args.fsw, "--fsw"),
              parse_addr(args.listen_plant, "--listen-plant"), parse_addr(args.listen_fsw, "--listen-fsw"),
-             timeout_s=args.timeout, out_dir=args.out, ready_file=args.ready_file)
+             timeout_s=args.timeout, out_dir=args.out, ready_file=args.ready_file, rt_priority=args.rt_priority)
     lines = [f"hil proxy: profile {s['profile']!r} (seed {s['seed']}), {s['stop_reason']}, "
              f"{s['run_time_s']:.1f} s of traffic, foreign {s['foreign']}"]
     for d in ("plant_to_fsw", "fsw_to_plant"):
@@ -224,7 +237,7 @@ def run_run(args) -> int:
     cfg = HilRunConfig(choices=_choices(args), profile=args.fault_profile, seed=args.fault_seed, speed=args.speed,
                        guidance=args.guidance, guidance_nice=args.guidance_nice, stale_timeout_s=args.stale_timeout,
                        out_dir=args.out, lockstep=args.lockstep,
-                       timeout_s=args.timeout, compare=not args.no_compare)
+                       timeout_s=args.timeout, compare=not args.no_compare, rt_priority=10 if args.realtime else 0)
     try:
         r = run_hil(cfg)
     except RuntimeError as exc:       # a node failed to start (its log tail is in the message)
@@ -261,6 +274,8 @@ def run_run(args) -> int:
         if s:
             rej = {k: v for k, v in s["rejected"].items() if v}
             lines.append(f"  {name}: accepted {s['accepted_total']} lost {s['lost']} rejected {rej or 0}")
+    if r.get("realtime"):
+        lines.append(f"  realtime loops: {r['realtime']}")
     rs = r.get("restart")
     if rs:
         if rs.get("done"):
@@ -285,8 +300,10 @@ def run_run(args) -> int:
         lines.append(f"  vs in-process run: not available ({r['comparison_error']})")
     if "out_dir" in r:
         lines.append(f"  wrote {r['out_dir']}/hil_report.json and the node logs")
+    if r.get("interrupted"):
+        lines.append("  interrupted (Ctrl-C): the nodes were stopped; the report covers the run so far")
     _emit(args, r, "\n".join(lines))
-    return 0 if r["complete"] else 1
+    return 130 if r.get("interrupted") else (0 if r["complete"] else 1)
 
 
 
@@ -301,7 +318,8 @@ def run_soak(args) -> int:
             return 2
     cfg = HilRunConfig(choices=_choices(args), profile=args.fault_profile, seed=args.fault_seed,
                        guidance=args.guidance, stale_timeout_s=args.stale_timeout, out_dir=args.out,
-                       compare=False, soak_s=60.0 * args.minutes, memory_sample_s=args.sample_s)
+                       compare=False, soak_s=60.0 * args.minutes, memory_sample_s=args.sample_s,
+                       rt_priority=10 if args.realtime else 0)
     try:
         r = run_hil(cfg)
     except RuntimeError as exc:
@@ -329,8 +347,10 @@ def run_soak(args) -> int:
                      f"pacing overruns {p_['pacing']['overruns']}")
     if "out_dir" in r:
         lines.append(f"  wrote {r['out_dir']}/memory.csv, memory.png, hil_report.json")
+    if r.get("interrupted"):
+        lines.append("  interrupted (Ctrl-C): the nodes were stopped; the report covers the run so far")
     _emit(args, r, "\n".join(lines))
-    return 0 if r["complete"] else 1
+    return 130 if r.get("interrupted") else (0 if r["complete"] else 1)
 
 
 def _num(v, fmt):

@@ -23,7 +23,8 @@ gives it.  Command selection at every tick (counted):
 * commands stamped in the plant's future (``future``) or older than the one in use (``older``) are ignored.
 
 **Lockstep** (``lockstep = True``, a verification mode, not real time): each tick waits -- up to
-``stale_timeout_s / speed`` of wall time -- for the command answering the last sample and then steps at once;
+``lockstep_wait_s`` of wall time (the flight software may itself be waiting for a plan due for release: a
+solve's wall time) -- for the command answering the last sample and then steps at once;
 with a fault-free link the flight is then the in-process loop's, bit for bit (while the guidance outcomes,
 which are wall-clock budgeted, are the same).
 
@@ -47,7 +48,8 @@ import numpy as np
 
 from flight_sw.hil.link import UdpEndpoint
 from flight_sw.hil.packets import APID
-from flight_sw.hil.runtime import DEFAULT_PORTS, LOOPBACK, StopFlag, format_addr, jitter_summary, write_ready
+from flight_sw.hil.runtime import (DEFAULT_PORTS, LOOPBACK, StopFlag, format_addr, jitter_summary, set_realtime,
+                                   write_ready)
 from gnc.interfaces import ActuatorCommand, SensorData
 
 __all__ = ["PlantNodeConfig", "run_plant_node", "safe_command"]
@@ -67,16 +69,21 @@ class PlantNodeConfig:
     timeout_s: float = 600.0               # wall s, whole run
     log_rate_hz: float = 10.0              # truth telemetry rate (rows in truth.csv)
     lockstep: bool = False                 # verification mode: step when the answer arrives (not paced)
+    lockstep_wait_s: float = 30.0          # lockstep: wall s to wait for that answer (the FSW may be waiting for
+                                           # a plan due for release) before stepping on the held command
     flights: int = 1                       # back-to-back flights in this process (0: until soak_s / a stop)
     soak_s: float | None = None            # wall s after which no new flight starts
     between_flights_s: float = 0.5         # wall s between the end of a flight and the next handshake
+    rt_priority: int = 0                   # > 0: the loop under SCHED_FIFO at this priority
 
     def validate(self):
         for name in ("rate_hz", "speed", "stale_timeout_s", "wait_first_s", "handshake_period_s", "timeout_s",
-                     "log_rate_hz"):
+                     "log_rate_hz", "lockstep_wait_s"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"plant node: {name} must be a positive number, got {v!r}")
+        if not 0 <= self.rt_priority <= 99:
+            raise ValueError(f"plant node: rt_priority must be in [0, 99], got {self.rt_priority!r}")
         if isinstance(self.flights, bool) or not isinstance(self.flights, int) or self.flights < 0:
             raise ValueError(f"plant node: flights must be an integer >= 0, got {self.flights!r}")
         if self.soak_s is not None and not (math.isfinite(self.soak_s) and self.soak_s > 0):
@@ -122,6 +129,7 @@ def run_plant_node(initial_sensor: SensorData, plant_factory: Callable[[Actuator
     cfg = cfg or PlantNodeConfig()
     cfg.validate()
     ep = UdpEndpoint(cfg.bind, peer=cfg.fsw, accept_apids=[APID.ACTUATOR])
+    realtime = set_realtime(cfg.rt_priority) if cfg.rt_priority else "off"
     wall0 = clock()
     ready = {"node": "plant", "address": format_addr(ep.address), "pid": _pid(), "flight": 0,
              "flight_started_monotonic": None}
@@ -156,7 +164,7 @@ def run_plant_node(initial_sensor: SensorData, plant_factory: Callable[[Actuator
         "stale_timeout_s": cfg.stale_timeout_s,
         "safe_command": "gimbals and fins centred, thrust held at the last valid demand",
         **(last or {"stop_reason": None}),
-        "wall_time_s": wall, "cpu_time_s": time.process_time(),
+        "wall_time_s": wall, "cpu_time_s": time.process_time(), "realtime": realtime,
         "link": link,
         "flights_flown": len(flights),
         "flights": flights if cfg.flights != 1 else [],
@@ -255,7 +263,7 @@ def _fly(ep, plant_factory, initial_sensor, cfg, stop, clock, wall0, truth_colum
         while not plant.done:
             deadline = base + k * period
             if cfg.lockstep:       # verification mode: wait for the answer to the last sample
-                t_wait = clock() + cfg.stale_timeout_s / cfg.speed
+                t_wait = clock() + cfg.lockstep_wait_s
                 while state["latest"].t_s < plant.t_s - _EPS_T and clock() < t_wait and not stop.stopped:
                     take(ep.receive(max(0.0, t_wait - clock())))
                 deadline = clock()

@@ -121,9 +121,11 @@ class FaultProxy:
 
 
 def run_proxy(profile: FaultProfile, plant_addr, fsw_addr, listen_plant, listen_fsw, *, timeout_s: float = 600.0,
-              out_dir=None, ready_file=None) -> dict:
+              out_dir=None, ready_file=None, rt_priority: int = 0) -> dict:
     """Run until SIGINT/SIGTERM or ``timeout_s``; returns the stats (also written to ``out_dir``)."""
     proxy = FaultProxy(profile, plant_addr, fsw_addr, listen_plant, listen_fsw)
+    from flight_sw.hil.runtime import set_realtime
+    realtime = set_realtime(rt_priority) if rt_priority else "off"
     end = time.monotonic() + timeout_s
     reason = "timeout"
     try:
@@ -140,6 +142,7 @@ def run_proxy(profile: FaultProfile, plant_addr, fsw_addr, listen_plant, listen_
     finally:
         proxy.close()
     stats["stop_reason"] = reason
+    stats["realtime"] = realtime
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

@@ -55,6 +55,7 @@ class HilRunConfig:
     start_timeout_s: float = 180.0       # wall, per node start-up (numba caches, guidance set-up)
     soak_s: float | None = None          # soak: back-to-back flights in the same processes for this long (wall)
     memory_sample_s: float | None = None  # sample the nodes' RSS this often (wall s); None: not sampled
+    rt_priority: int = 0                 # > 0: plant, proxy and FSW loops under SCHED_FIFO at this priority
 
 
 def free_udp_ports(n: int) -> list[int]:
@@ -243,13 +244,14 @@ def compare_runs(hil: dict, sil: dict, tol: dict | None = None, hil_plans=None, 
             "identical": bool(identical)}
 
 
-def _wait_plant(kids: _Children, out: Path, timeout_s: float, cfg: HilRunConfig, sampler, restart, fsw_args):
-    """Wait (bounded) for the plant node to end; meanwhile sample the nodes' memory and do the profile's real
-    process restart (``restart``: filled in with what happened)."""
+def _wait_plant(kids: _Children, out: Path, timeout_s: float, cfg: HilRunConfig, sampler, restart, fsw_args,
+                starts: dict):
+    """Wait (bounded) for the plant node to end; meanwhile sample the nodes' memory, note the flights' start
+    times (``starts``: flight -> monotonic s) and do the profile's real process restart (``restart``: filled in
+    with what happened)."""
     plant = kids.procs["plant"]
     t_end = time.monotonic() + timeout_s
     t_sample = time.monotonic()
-    starts = {}
     while plant.poll() is None and time.monotonic() < t_end:
         now = time.monotonic()
         info = read_ready(out / "ready_plant.json") or {}
@@ -274,7 +276,6 @@ def _wait_plant(kids: _Children, out: Path, timeout_s: float, cfg: HilRunConfig,
             plant.wait(timeout=wait)
         except subprocess.TimeoutExpired:
             pass
-    return starts
 
 
 def run_hil(cfg: HilRunConfig) -> dict:
@@ -304,6 +305,8 @@ def run_hil(cfg: HilRunConfig) -> dict:
     kids = _Children(out)
     wall0 = time.monotonic()
     codes = {}
+    flight_starts: dict = {}
+    interrupted = False
     sampler = None
     if cfg.memory_sample_s is not None:
         from ground_sim.hil.soak import MemorySampler
@@ -313,11 +316,12 @@ def run_hil(cfg: HilRunConfig) -> dict:
                                 "--guidance", cfg.guidance, "--guidance-nice", str(cfg.guidance_nice),
                                 *(["--sync-guidance"] if cfg.lockstep else []),
                                 *(["--multi-flight"] if soak else []), "--timeout", repr(timeout + 30.0),
+                                "--rt-priority", str(cfg.rt_priority),
                                 "--out", str(out), "--ready-file", str(out / "ready_fsw.json"), "--json"]
     try:
         kids.start("proxy", ["--profile", str(prof_file), "--seed", str(prof.seed), "--plant", a_plant,
                              "--fsw", a_fsw, "--listen-plant", a_pp, "--listen-fsw", a_pf,
-                             "--timeout", repr(timeout + 60.0), "--out", str(out),
+                             "--timeout", repr(timeout + 60.0), "--out", str(out), "--rt-priority", str(cfg.rt_priority),
                              "--ready-file", str(out / "ready_proxy.json"), "--json"])
         kids.wait_ready("proxy", cfg.start_timeout_s)
         kids.start("fsw", fsw_args)
@@ -326,10 +330,14 @@ def run_hil(cfg: HilRunConfig) -> dict:
                                              "--stale-timeout", repr(cfg.stale_timeout_s),
                                              *(["--lockstep"] if cfg.lockstep else []),
                                              *(["--flights", "0", "--soak", repr(cfg.soak_s)] if soak else []),
+                                             "--rt-priority", str(cfg.rt_priority),
                                              "--timeout", repr(timeout), "--out", str(out),
                                              "--ready-file", str(out / "ready_plant.json"), "--json"])
         kids.wait_ready("plant", cfg.start_timeout_s)
-        flight_starts = _wait_plant(kids, out, timeout + 30.0, cfg, sampler, restart, fsw_args)
+        try:
+            _wait_plant(kids, out, timeout + 30.0, cfg, sampler, restart, fsw_args, flight_starts)
+        except KeyboardInterrupt:        # Ctrl-C: stop the nodes (they write their summaries), then report
+            interrupted = True
         codes["plant"] = kids.stop("plant", grace_s=10.0)
         codes["fsw"] = kids.stop("fsw", grace_s=20.0)
         codes["proxy"] = kids.stop("proxy", grace_s=10.0)
@@ -362,7 +370,11 @@ def run_hil(cfg: HilRunConfig) -> dict:
         "plant_commands": (plant or {}).get("commands"),
         "cpu_time_s": {"plant": (plant or {}).get("cpu_time_s"), "fsw": (fsw or {}).get("cpu_time_s")},
         "fsw_counters": (fsw or {}).get("counters"),
-        "complete": plant is not None and fsw is not None and proxy is not None,
+        "complete": plant is not None and fsw is not None and proxy is not None and not interrupted,
+        "interrupted": interrupted,
+        "realtime": None if not cfg.rt_priority else {"plant": (plant or {}).get("realtime"),
+                                                      "fsw": (fsw or {}).get("realtime"),
+                                                      "proxy": (proxy or {}).get("realtime")},
     }
     if restart is not None:
         restart["fsw_cold_start_at_t_s"] = (fsw or {}).get("cold_start_at_t_s")
@@ -388,8 +400,8 @@ def run_hil(cfg: HilRunConfig) -> dict:
             sampler.write_csv(out / "memory.csv")
             sampler.plot(out / "memory.png", title=f"HIL soak, {len(starts)} flights, "
                                                    f"{(ch.rate_hz or 100):g} Hz", flight_starts_s=starts)
-    if soak or restart is not None:
-        cfg = dataclasses.replace(cfg, compare=False)    # no in-process twin of a soak or a crash
+    if soak or restart is not None or interrupted:
+        cfg = dataclasses.replace(cfg, compare=False)    # no in-process twin of a soak, a crash or a Ctrl-C
     if cfg.compare and plant is not None:
         from ground_sim.sil import run_sil
         t0 = time.monotonic()

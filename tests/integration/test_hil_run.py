@@ -328,10 +328,13 @@ def test_soak_flies_back_to_back_flights_in_the_same_processes_and_samples_memor
     and the plot."""
     out = tmp_path / "soak"
     r = _rlv(["hil", "soak", "--minutes", "0.25", "--t-max", str(T_MAX), "--sample-s", "0.5", "--json",
-              "--out", str(out)], timeout=400)
+              "--out", str(out), "--realtime"], timeout=400)
     assert r.returncode == 0, r.stderr[-3000:]
     rep = json.loads(r.stdout)
     assert rep["exit_codes"] == {"plant": 0, "fsw": 0, "proxy": 0}
+    # the three loops asked for SCHED_FIFO: granted to all (CAP_SYS_NICE) or refused to all, and reported
+    rt = set(rep["realtime"].values())
+    assert rt == {"SCHED_FIFO 10"} or all(v.startswith("refused") for v in rt), rt
     pf, ff = rep["flights"]["plant"], rep["flights"]["fsw"]
     assert len(pf) >= 2 and len(ff) == len(pf)
     ticks = int(round(T_MAX * 100))

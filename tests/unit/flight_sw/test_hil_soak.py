@@ -43,3 +43,13 @@ def test_fit_slope():
     assert r["max_mb"] == pytest.approx(100.0 + 0.5 * 598 / 60) and r["span_min"] == pytest.approx(598 / 60)
     assert fit_slope([0.0, 1.0], [1.0, 2.0])["slope_mb_per_min"] is None
     assert fit_slope([], [])["n"] == 0
+
+
+def test_realtime_priority_range_and_reset():
+    from flight_sw.hil.runtime import reset_scheduler, set_realtime
+    with pytest.raises(ValueError, match="priority"):
+        set_realtime(0)
+    with pytest.raises(ValueError, match="priority"):
+        set_realtime(100)
+    reset_scheduler()                          # already time-shared: a no-op
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER
