@@ -27,6 +27,16 @@ Per control tick (the flight software's base tick, mission time ``k / rate``)::
   ground command: ``PING`` (echo), ``ARM`` (with ``wait_arm`` the node answers no sensor sample before it),
   ``ABORT`` (the mode manager goes to SAFE: latched), ``SET_SCENARIO id`` (guidance case ``CASES[id]``; only
   before the flight has started: the flight software is rebuilt).
+* **Start-up.**  The answer to the plant's handshake sample is re-sent every ``HANDSHAKE_RESEND_S`` while no
+  next sample comes (the plant re-sends its handshake as copies of one packet, which the receiver drops as
+  duplicates: a lost first command would stop both nodes).  A node whose first sample is mid-flight (its process
+  was restarted) takes the plant's mission clock from it -- no replay of the ticks it never saw -- and runs the
+  flight software's initial-plan path there (a cold start: fresh plan from the current state, or SAFE).
+* **Back-to-back flights** (``multi_flight``, a soak): SENSOR(t = 0) after a flight starts the next one: the
+  finished flight's record is kept, a cold flight software is built around the same solver and guidance worker
+  (the previous one released first), and the node's per-flight state is reset.
+* **Real time** (``rt_priority``): the control loop under ``SCHED_FIFO``; the guidance worker is always
+  time-shared (and ignores the process group's SIGINT/SIGTERM: the node stops it through its pipe).
 * **End.**  SIGINT/SIGTERM, ``timeout_s`` of wall time, or ``idle_timeout_s`` without a sensor packet after the
   flight started.  The worker is stopped and the socket closed in every case; the summary is returned.
 """

@@ -340,7 +340,8 @@ def run_soak(args) -> int:
                      f"  RSS {name}: {a['n']} samples")
     for p_, f_ in zip(pf, ff + [None] * (len(pf) - len(ff))):
         j = (f_ or {}).get("control_period_jitter") or {}
-        lines.append(f"  flight {p_['flight']}: {p_['event'] or p_['stop_reason']}, lateral "
+        end = p_["event"] if p_["event"] not in (None, "running") else p_["stop_reason"]
+        lines.append(f"  flight {p_['flight']}: {end}, lateral "
                      f"{_num(p_['lateral_error_m'], '.2f')} m, speed {_num(p_['final_speed_m_s'], '.2f')} m/s; "
                      f"jitter {_fmt_j(j)}; held {p_['commands']['held']}, safe {p_['commands']['safe']}, "
                      f"missed {(f_ or {}).get('missed_ticks')}, slips {(f_ or {}).get('cycle_slips')}, "

@@ -7,6 +7,13 @@ bounded; at the end (normal or not) every child still alive gets SIGTERM, then S
 a ``finally``.  Children report readiness through small JSON files (``<out>/ready_<node>.json``); their stdout
 and stderr go to ``<out>/<node>.log``.  Ports are picked free on 127.0.0.1 by the parent.
 
+A profile's ``[profile.restart]`` (``process = "fsw"``, ``at_s``) makes this harness SIGKILL the flight-software
+process group ``at_s`` mission seconds after the plant's flight started (its ready file says when) and spawn a
+new one with the same arguments (log ``fsw_restarted.log``).  With ``soak_s`` the plant flies back-to-back
+flights and the flight-software node starts a cold flight software on each (``rlv hil soak``), and with
+``memory_sample_s`` the nodes' RSS is sampled (:mod:`ground_sim.hil.soak`).  Ctrl-C stops the nodes (they write
+their summaries) and the report is made of what there is (``interrupted``).
+
 Topology::
 
     plant node  <-->  proxy (plant side | fsw side)  <-->  flight-software node
