@@ -497,10 +497,8 @@ class Controller:
         """One tick of the terminal phase (:mod:`gnc.control.terminal`): coast (fins on), then the burn and
         the final descent with the fins per ``terminal.fins_enabled`` (paper: TVC only)."""
         hover_ok = self.hover_s < self.control.terminal.hover_max_s
-        phase, self.t_go_s, ignite_now, hovering = terminal_demand(sens, self.tp, self.terminal_ignited, hover_ok,
-                                                                   self.demand)
-        if ignite_now:
-            self.terminal_ignited = True
+        phase, self.t_go_s, self.terminal_ignited, hovering = terminal_demand(sens, self.tp, self.terminal_ignited,
+                                                                              hover_ok, self.demand)
         if hovering:
             self.hover_s += self.dt_s
         self.terminal_phase = phase

@@ -6,7 +6,8 @@ A closed-form feedback powered-descent law, evaluated every control tick (alloca
 three sub-phases:
 
 * **coast** until ignition: body engine-first into the flow (zero AoA, which the fins hold without effort),
-  ``coast_thrust_n`` along it.  The burn ignites (latched) when either channel needs it: vertically when the
+  ``coast_thrust_n`` along it.  The burn ignites (and stays lit, but see :func:`terminal_demand` for the one
+  way back to the coast) when either channel needs it: vertically when the
   constant thrust acceleration that stops the fall exactly at the target,
   ``a_req = (V^2 - v_td^2) / (2 h') + g`` (``V = -v_x``, ``h' = h - h_f``, :func:`required_deceleration`),
   reaches ``thrust_fraction * T_max / m`` (the rest is control margin: the plan's "suicide burn", in
@@ -114,8 +115,12 @@ def _lateral(ry, rz, vy, vz, t, amax):
 def terminal_demand(sens, tp, ignited, hover_ok, dm):
     """Stage A of the terminal phase: the wanted net-thrust vector into the demand ``dm``.
 
-    ``ignited``: the burn has started (latched by the caller); ``hover_ok``: the final descent may still hover
-    (the caller bounds the hover time).  Returns ``(phase, t_go, ignite_now, hovering)``.
+    ``ignited``: the burn has started (kept by the caller); ``hover_ok``: the final descent may still hover
+    (the caller bounds the hover time).  Returns ``(phase, t_go, ignited, hovering)`` with ``ignited`` the
+    burn's state after this tick: set when it ignites, released again (back to the coast) when a lit burn
+    finds itself slower than ``final_descent_speed_max_m_s`` far above the pad with less than half of either
+    ignition threshold needed -- a burn started too early (or a vehicle thrown upwards) would otherwise hover
+    down at that speed for minutes.
     """
     m = sens[1]
     h = sens[2]
@@ -130,14 +135,17 @@ def terminal_demand(sens, tp, ignited, hover_ok, dm):
     # the horizontal motion is to be finished lead_s before touchdown (the tilt cone narrows at the end)
     t = max(t_go - tp[TP_LEAD], tp[TP_TGO_MIN])
     ay, az, ah_need = _lateral(ry, rz, vy, vz, t, tp[TP_ALAT])
-    ignite_now = False
     hovering = False
+    # vertical: the constant deceleration reaches its share of T_max; horizontal: what the burn must correct
+    # reaches its share of the lateral authority
+    v_need = m * a_req / (tp[TP_FRACTION] * tp[TP_TMAX])
+    h_need = ah_need / (tp[TP_LATFRAC] * tp[TP_ALAT])
     if not ignited:
-        # vertical: the constant deceleration reaches its share of T_max; horizontal: what the burn must
-        # correct reaches its share of the lateral authority
-        ignite_now = (m * a_req >= tp[TP_FRACTION] * tp[TP_TMAX]) or (ah_need >= tp[TP_LATFRAC] * tp[TP_ALAT])
+        ignited = v_need >= 1.0 or h_need >= 1.0
+    elif V < tp[TP_VFINAL] and hp > tp[TP_VFINAL] * tp[TP_TGO_MIN] and v_need < 0.5 and h_need < 0.5:
+        ignited = False
     if hp > tp[TP_HFINAL] and V > vtd:
-        phase = PHASE_BURN if (ignited or ignite_now) else PHASE_COAST
+        phase = PHASE_BURN if ignited else PHASE_COAST
         ax = a_req                                    # = E-guidance's vertical channel with this t_go
     else:
         phase = PHASE_FINAL
@@ -189,4 +197,4 @@ def terminal_demand(sens, tp, ignited, hover_ok, dm):
         dm[_DM_TBFF + i] = 0.0
     dm[_DM_MODE] = MODE_THRUST
     dm[_DM_BLEND] = 0.0
-    return phase, t_go, ignite_now, hovering
+    return phase, t_go, ignited, hovering

@@ -77,22 +77,24 @@ def test_final_descent_hovers_while_sliding():
     assert not hov
 
 
-def fly_point_mass(r, v, m=8000.0, dt=0.01):
+def fly_point_mass(r, v, m=8000.0, dt=0.01, ignited=False):
     """TEST DOUBLE: a 3-DoF point mass obeying the demanded thrust exactly (no attitude, no drag)."""
     dm = np.zeros(14)
-    ignited, hover_s = False, 0.0
+    hover_s = 0.0
+    t = 0.0
     r, v = np.array(r, float), np.array(v, float)
     for _ in range(20000):
         s = sens(r[0], r[1], r[2], v[0], v[1], v[2], m)
         phase, _, ign, hov = terminal_demand(s, TP, ignited, hover_s < TERM.hover_max_s, dm)
-        ignited |= ign
+        ignited = ign
         hover_s += dt if hov else 0.0
         a = dm[0:3] / m + np.array([-g_at(r[0]), 0.0, 0.0])
         m -= np.linalg.norm(dm[0:3]) / (VEH.engine.isp_s * ENV.g0_m_s2) * dt
         v = v + a * dt
         r = r + v * dt
+        t += dt
         if r[0] <= 0.0:
-            return r, v, m
+            return r, v, m, t
     raise AssertionError("no touchdown")
 
 
@@ -100,7 +102,27 @@ def fly_point_mass(r, v, m=8000.0, dt=0.01):
                                     ((1500.0, 30.0, 40.0), (-120.0, -3.0, -5.0)),
                                     ((600.0, 0.0, 0.0), (-60.0, 0.0, 0.0))])
 def test_point_mass_lands_softly_on_the_pad(r0, v0):
-    r, v, m = fly_point_mass(r0, v0)
+    r, v, m, _t = fly_point_mass(r0, v0)
     assert np.linalg.norm(v) < 2.0
     assert math.hypot(r[1], r[2]) < 5.0
     assert m > VEH.mass.dry_mass_kg
+
+
+def test_a_lit_burn_slow_and_high_goes_back_to_the_coast():
+    """Ignited, 800 m up, sinking at 2.3 m/s: the constant-deceleration law alone would hover down at that
+    speed for ~6 min; the burn is released (coast), and re-ignites for the landing."""
+    dm = np.zeros(14)
+    s = sens(800.0, 0.0, 0.0, -2.3, 0.0, 0.5)
+    phase, _t_go, ign, _hov = terminal_demand(s, TP, True, True, dm)
+    assert not ign and phase == PHASE_COAST
+    # a burn in its normal regime (fast, or close to the pad) stays lit
+    for s in (sens(800.0, 0.0, 0.0, -120.0, 0.0, 0.0), sens(30.0, 0.0, 0.0, -10.0, 0.0, 0.0)):
+        assert terminal_demand(s, TP, True, True, dm)[2]
+
+
+@pytest.mark.parametrize("v_up", [2.3, 37.0])
+def test_point_mass_thrown_up_with_the_burn_lit_still_lands_softly_and_soon(v_up):
+    """The HIL case that timed out hovering: the plan ran out 770 m up with the vehicle climbing."""
+    r, v, m, t = fly_point_mass((770.0, 0.0, 20.0), (v_up, 1.0, 3.3), ignited=True)
+    assert np.linalg.norm(v) < 2.0 and math.hypot(r[1], r[2]) < 5.0
+    assert t < 40.0 and m > VEH.mass.dry_mass_kg
