@@ -6,7 +6,9 @@
 1. **control** (every tick, foreground): sensor intake and checks (shape, NaN, quaternion, mass, ``valid``
    flag, age), plan-store poll (a pending plan whose latency has passed becomes active), mode update, then the
    mode's command law (:mod:`gnc.control`), always producing a finite :class:`gnc.interfaces.ActuatorCommand`;
-2. **guidance** (0.1 Hz, background): a re-plan request from the state of this tick (:mod:`.guidance_task`);
+2. **guidance** (0.1 Hz, background): a re-plan request from the state of this tick (:mod:`.guidance_task`) --
+   or, if this tick's sample was lost, from the last good one (the plan then starts at its time tag), unless
+   that is older than the stale limit (the cycle is skipped);
 3. **telemetry** (10 Hz, foreground): one record (:mod:`.telemetry`).
 
 Defined responses to bad input (each counted in :attr:`faults`): invalid / NaN / stale sensor sample -> the last
@@ -81,6 +83,7 @@ class FlightSoftware:
         self.worker = GuidanceWorker(solver, g, sp.guidance_budget_s, self.store, clock)
         self._fallback_solver = fallback_solver     # built on first need (initial plan rejected) if None
         self.fallback_requests = 0
+        self.guidance_from_last_good = 0              # requests made from the last good sample (this one lost)
         self.modes = ModeManager(self.control.terminal.enabled, self.control.terminal.altitude_m)
         self.telemetry = tm.Telemetry(p.telemetry.capacity)
         self.scheduler = Scheduler(sp.base_rate_hz, clock)
@@ -276,10 +279,15 @@ class FlightSoftware:
     def _guidance_task(self, tick: int) -> None:
         if self.modes.mode not in (Mode.ENTRY, Mode.POWERED_DESCENT) or not self._have_good:
             return
-        if self._bad_run > 0:
-            self.worker.skipped["sensor"] += 1
-            return
         t = self.scheduler.time_of(tick)
+        if self._bad_run > 0:
+            # this tick's sample is unusable: plan from the last good one (the plan starts at its time tag) if
+            # it is still within the stale limit, else skip this cycle
+            if self._bad_run > self.params.sensors.stale_limit_ticks:
+                self.worker.skipped["sensor"] += 1
+                return
+            t = float(self._good[S_T])
+            self.guidance_from_last_good += 1
         info = self.worker.request(t, self._good[1:15])
         self._note_guidance(info)
 
@@ -338,6 +346,7 @@ class FlightSoftware:
             "transitions": self.modes.log(),
             "guidance_requests": self.worker.requests,
             "guidance_fallback_requests": self.fallback_requests,
+            "guidance_from_last_good_sample": self.guidance_from_last_good,
             "guidance_updates": self.store.activated,
             "guidance_accepted": self.store.accepted,
             "guidance_rejected": self.store.rejected,

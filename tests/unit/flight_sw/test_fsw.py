@@ -130,6 +130,17 @@ def test_bad_sensor_samples_hold_the_last_command_then_go_safe(bad):
     assert sum(v for k, v in f.faults.items() if k.startswith("sensor")) == limit + 5
 
 
+def test_a_lost_sample_at_the_guidance_tick_plans_from_the_last_good_one():
+    f, g, clk = make()
+    n = int(round(10.0 / f.tick_s))                              # the first re-plan is due at t = 10 s
+    fly(f, n - 2)
+    fly(f, 3, make_sensor=lambda t: sensor(t=t, valid=False))    # t = 9.98 .. 10.00 s lost
+    assert len(g.calls) == 2 and f.guidance_from_last_good == 1
+    info = f.worker.last_info
+    assert info.request_t_s == pytest.approx(10.0 - 3 * f.tick_s)   # the time tag of the sample it used
+    assert np.allclose(g.calls[-1].x0, f._good[1:15]) and f.worker.skipped.get("sensor", 0) == 0
+
+
 def test_a_single_dropout_does_not_trip_safe_mode():
     f, g, clk = make()
     fly(f, 100)
