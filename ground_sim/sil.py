@@ -174,7 +174,7 @@ def _plant_config(cfg: SilConfig, base_rate_hz: float):
     return pc
 
 
-def _rest_on_pad(fsw: FlightSoftware, plant: Plant, last: SensorData, cmd, window_s: float = 3.0):
+def _rest_on_pad(fsw: FlightSoftware, last: SensorData, cmd, window_s: float = 3.0):
     """After the plant's touchdown event: the vehicle rests on the pad (the plant has no ground-contact model:
     its last measured position and attitude, zero velocity and rate), fed to the flight software until it
     declares the landing (engine off) or ``window_s`` passes.  Returns the seconds it took, or None."""
@@ -246,8 +246,8 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
         cmd = fsw.step(feed)
         if ticks % rec_div == 0 or plant.done:
             truth.append(plant.telemetry_row())
-    landed_after_s = _rest_on_pad(fsw, plant, sens, cmd) if plant.summary()["event"] == "touchdown" else None
     ps = plant.summary()
+    landed_after_s = _rest_on_pad(fsw, sens, cmd) if ps["event"] == "touchdown" else None
     fs = fsw.summary()
     m_pred = fs["predicted_final_mass_kg"]
     m_f = ps["final_mass_kg"]

@@ -101,13 +101,25 @@ def required_deceleration(h, v_x, tp):
 
 @njit(cache=True)
 def _lateral(ry, rz, vy, vz, t, amax):
-    """E-guidance horizontal channels (ZEM / ZEV to r_h = 0, v_h = 0 in ``t``), capped at ``amax``."""
+    """E-guidance horizontal channels (ZEM / ZEV to r_h = 0, v_h = 0 in ``t``), capped at ``amax``, with an
+    approach-speed limit: saturated E-guidance is myopic (it accelerates towards a far pad at the cap and then
+    cannot stop: 100-200 m overshoots), so farther than 15 m out the speed towards the pad is held under what
+    half the authority can stop in the distance left, ``sqrt(amax d)``, by a proportional (1/s) brake."""
     ay = -6.0 * (ry + vy * t) / (t * t) + 2.0 * vy / t
     az = -6.0 * (rz + vz * t) / (t * t) + 2.0 * vz / t
     ah = math.sqrt(ay * ay + az * az)
-    if ah > amax:
-        ay *= amax / ah
-        az *= amax / ah
+    d = math.sqrt(ry * ry + rz * rz)
+    if d > 15.0:
+        uy, uz = -ry / d, -rz / d                       # unit vector towards the pad
+        excess = vy * uy + vz * uz - math.sqrt(amax * d)
+        a_to = ay * uy + az * uz
+        if excess > 0.0 and a_to > -excess:
+            ay += (-excess - a_to) * uy                  # along-track: brake in proportion to the excess speed
+            az += (-excess - a_to) * uz
+    an = math.sqrt(ay * ay + az * az)
+    if an > amax:
+        ay *= amax / an
+        az *= amax / an
     return ay, az, ah
 
 

@@ -31,9 +31,9 @@ from gnc.guidance.discretize import Workspace, discretize
 from gnc.guidance.problem import (GuidanceProblem, objective, objective_model, stc_linearisation,
                                   trapezoid_weights, usage, usage_weight)
 from gnc.guidance.reference import cold_guess
-from gnc.guidance.socp import (NONNEG, SOC, ZERO, Layout, build_layout, csc_matrix, new_values, virtual_control,
+from gnc.guidance.socp import (NONNEG, ZERO, Layout, build_layout, csc_matrix, new_values, virtual_control,
                                write_dynamics, write_linearisations)
-from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
+from gnc.models.dynamics import I_M, I_Q, NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
 # Clarabel outcomes whose iterate is still judged by the ratio test (a poor candidate is simply rejected)
 _INACCURATE = ("InsufficientProgress", "MaxIterations")

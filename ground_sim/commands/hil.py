@@ -300,10 +300,7 @@ def run_run(args) -> int:
         lines.append(f"  vs in-process run: not available ({r['comparison_error']})")
     if "out_dir" in r:
         lines.append(f"  wrote {r['out_dir']}/hil_report.json and the node logs")
-    if r.get("interrupted"):
-        lines.append("  interrupted (Ctrl-C): the nodes were stopped; the report covers the run so far")
-    _emit(args, r, "\n".join(lines))
-    return 130 if r.get("interrupted") else (0 if r["complete"] else 1)
+    return _finish(args, r, lines)
 
 
 
@@ -348,6 +345,11 @@ def run_soak(args) -> int:
                      f"pacing overruns {p_['pacing']['overruns']}")
     if "out_dir" in r:
         lines.append(f"  wrote {r['out_dir']}/memory.csv, memory.png, hil_report.json")
+    return _finish(args, r, lines)
+
+
+def _finish(args, r, lines) -> int:
+    """Print the summary (or the JSON); exit code 130 if interrupted, 0 if the run completed, else 1."""
     if r.get("interrupted"):
         lines.append("  interrupted (Ctrl-C): the nodes were stopped; the report covers the run so far")
     _emit(args, r, "\n".join(lines))

@@ -126,3 +126,25 @@ def test_point_mass_thrown_up_with_the_burn_lit_still_lands_softly_and_soon(v_up
     r, v, m, t = fly_point_mass((770.0, 0.0, 20.0), (v_up, 1.0, 3.3), ignited=True)
     assert np.linalg.norm(v) < 2.0 and math.hypot(r[1], r[2]) < 5.0
     assert t < 40.0 and m > VEH.mass.dry_mass_kg
+
+
+def test_lateral_approach_speed_is_held_to_what_can_still_be_stopped():
+    """Far from the pad and closing faster than sqrt(a_max d), the along-track channel brakes (saturated
+    E-guidance alone would still accelerate towards the pad); slower, it is plain E-guidance."""
+    dm = np.zeros(14)
+    amax = TERM.lateral_accel_max_m_s2
+    d = 100.0
+    fast = math.sqrt(amax * d) + 10.0
+    terminal_demand(sens(300.0, 0.0, -d, -60.0, 0.0, fast), TP, True, True, dm)
+    assert dm[2] < 0.0                                        # thrust against the approach (towards -z)
+    slow = 0.5 * math.sqrt(amax * d)
+    terminal_demand(sens(300.0, 0.0, -d, -60.0, 0.0, slow), TP, True, True, dm)
+    assert dm[2] > 0.0                                        # still accelerating towards the pad
+
+
+def test_point_mass_far_off_the_pad_does_not_overshoot():
+    """500 m up, 230 m off laterally (a plan that ran far off under link faults): the divert is beyond the
+    burn's authority, but the approach-speed limit halves the overshoot (117 m past the pad without it).  It
+    still arrives with ~12 m/s of horizontal speed: this case is out of the terminal phase's reach."""
+    r, v, m, _t = fly_point_mass((500.0, 0.0, -230.0), (-115.0, 0.0, 16.0), ignited=True)
+    assert abs(r[2]) < 60.0
