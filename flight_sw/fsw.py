@@ -41,16 +41,21 @@ from gnc.interfaces import ActuatorCommand, SensorData
 __all__ = ["FlightSoftware", "make_guidance"]
 
 
-def make_guidance(case: str, nodes: int, aero_aware: bool, scenario=None, vehicle=None, env=None):
-    """Guidance problem + SCvx solver of the flight (``aero_aware``: Eq. 31 drag coefficient per node).
+def make_guidance(case: str, nodes: int, aero_aware: bool, scenario=None, vehicle=None, env=None,
+                  throttle_floor: bool = False):
+    """Guidance problem + SCvx solver of the flight (``aero_aware``: Eq. 31 drag coefficient per node;
+    ``throttle_floor``: plans respect the engine's deep-throttle floor, :attr:`gnc.config.Guidance.throttle_floor`).
 
     ``scenario``: a :class:`gnc.config.Scenario` (default: the shipped Table 2 file)."""
+    import dataclasses
+
     from gnc import config
     from gnc.guidance.cases import get_case
     from gnc.guidance.problem import GuidanceProblem
     from gnc.guidance.scvx import SCvxGuidance
+    settings = dataclasses.replace(config.load_guidance(), throttle_floor=bool(throttle_floor))
     problem = GuidanceProblem(vehicle or config.load_vehicle(), env or config.load_environment(),
-                              scenario or config.load_scenario(), config.load_guidance(), get_case(case), int(nodes))
+                              scenario or config.load_scenario(), settings, get_case(case), int(nodes))
     solver = SCvxGuidance(problem)
     if aero_aware:
         from gnc.guidance.aero_aware import cax_from_drag_table
@@ -71,7 +76,7 @@ class FlightSoftware:
         p = self.params
         g = p.guidance
         if solver is None:
-            _problem, solver = make_guidance(g.case, g.nodes, g.aero_aware)
+            _problem, solver = make_guidance(g.case, g.nodes, g.aero_aware, throttle_floor=g.throttle_floor)
         self.solver = solver
         self.problem = solver.problem
         sp = p.scheduler
@@ -147,7 +152,8 @@ class FlightSoftware:
             if self._fallback_solver is None:
                 pr = self.problem
                 self._fallback_solver = make_guidance(g.fallback_case, pr.K, g.aero_aware, scenario=pr.scenario,
-                                                      vehicle=pr.vehicle, env=pr.env)[1]
+                                                      vehicle=pr.vehicle, env=pr.env,
+                                                      throttle_floor=pr.settings.throttle_floor)[1]
             worker = GuidanceWorker(self._fallback_solver, g, self.params.scheduler.guidance_budget_s, self.store,
                                     self.clock)
             info = worker.request(self.t_s, x_now, latency_s=g.initial_latency_s, budget_s=g.initial_budget_s)

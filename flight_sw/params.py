@@ -78,6 +78,9 @@ class GuidanceParams:
     # the scenario's value (the paper's Q_max = 40 kPa, alpha_max = 5 deg)
     stc_q_max_pa: float = 0.0
     stc_alpha_max_deg: float = 0.0
+    # plans respect the engine's deep-throttle floor (gnc.config.Guidance.throttle_floor): the plant cannot
+    # fly the paper's T_min = 0 coasts with the engine lit, and the plan's mass would be optimistic
+    throttle_floor: bool = False
 
     def validate(self):
         _require(self.nodes >= 3, "nodes: must be >= 3")

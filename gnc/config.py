@@ -163,9 +163,14 @@ class Engine:
     gimbal_max_deg: float
     nozzle_exit_area_m2: float
     thrust_slew_max_n_s: float = 0.0   # Eq. 30 bound; 0 disables the slew-rate constraint
+    # deep-throttle floor of the lit engine (vacuum thrust, N; 0 = none): the net thrust cannot go below
+    # T_vac_min - A_e P_amb(h).  Guidance imposes it only with Guidance.throttle_floor (the paper's T_min = 0)
+    thrust_vac_min_n: float = 0.0
 
     def validate(self):
         _require(self.isp_s > 0, "isp_s: must be > 0")
+        _require(0 <= self.thrust_vac_min_n < self.thrust_max_n,
+                 "thrust_vac_min_n: must satisfy 0 <= T_vac_min < thrust_max_n")
         _require(self.thrust_max_n > 0, "thrust_max_n: must be > 0")
         _require(0 <= self.thrust_min_n < self.thrust_max_n, "thrust_min_n: must satisfy 0 <= T_min < T_max")
         _require(0 < self.gimbal_max_deg < 90, "gimbal_max_deg: must be in (0, 90)")
@@ -332,6 +337,9 @@ class Guidance:
     # Lossless Time/Mass cases: Gamma enters no cost, so nothing keeps Gamma = |T| (Eq. 27 slack) -- a small
     # price on int Gamma dt makes the relaxation tight without moving the optimum measurably
     lossless_tightening_weight: float = 1.0e-3
+    # Eq. 12 / 18 lower bound raised, node by node, to the engine's deep-throttle floor net of back pressure,
+    # T_vac_min - A_e P_amb(h_k) at the reference altitude (an engine that stays lit; off = the paper's T_min)
+    throttle_floor: bool = False
 
     def validate(self):
         _require(self.nodes >= 3, f"nodes: K must be >= 3 (got {self.nodes})")

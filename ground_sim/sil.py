@@ -219,7 +219,8 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
         plant_cfg, truth_vehicle, initial = cfg.perturb(plant_cfg, vehicle, initial)
         initial.validate()
 
-    _problem, solver = make_guidance(cfg.case, g.nodes, aero_aware, g.tuned_scenario(scenario), vehicle, env)
+    _problem, solver = make_guidance(cfg.case, g.nodes, aero_aware, g.tuned_scenario(scenario), vehicle, env,
+                                     throttle_floor=g.throttle_floor)
     control = load_control()
     fsw = FlightSoftware(fsw_params, control, load_gains(control=control), vehicle, env,
                          solver=_FaultySolver(solver, cfg.faults, lambda: fsw.t_s), clock=clock)

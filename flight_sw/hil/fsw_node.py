@@ -164,7 +164,8 @@ def build_flight_software(cfg: FswNodeConfig, clock=time.perf_counter, solver=No
     g = dataclasses.replace(fsw_params_.guidance, case=case, aero_aware=aero_aware)
     fsw_params_ = dataclasses.replace(fsw_params_, guidance=g)
     if solver is None:
-        _problem, solver = make_guidance(case, g.nodes, aero_aware, g.tuned_scenario(scenario), vehicle, env)
+        _problem, solver = make_guidance(case, g.nodes, aero_aware, g.tuned_scenario(scenario), vehicle, env,
+                                     throttle_floor=g.throttle_floor)
     control = load_control()
     return FlightSoftware(fsw_params_, control, load_gains(control=control), vehicle, env, solver=solver,
                           clock=clock)

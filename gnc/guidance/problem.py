@@ -6,6 +6,8 @@
 * :func:`stc_linearisation` -- the dynamic-pressure-triggered angle-of-attack constraint, Eq. 10, and its
   linearisation, Eq. 17, with analytic gradients.
 * :func:`trajectory_cost` -- Eqs. 21, 23, 25, 26 evaluated on a trajectory.
+* :func:`thrust_lower_bounds` -- the per-node lower bound of Eq. 12 / Eq. 18: the paper's ``T_min``, or the
+  engine's deep-throttle floor net of back pressure (``Guidance.throttle_floor``).
 * :func:`constraint_violations` -- Eqs. 5-12 and 10 checked on a trajectory (used by tests and by the
   flight software's acceptance checks).
 """
@@ -24,7 +26,7 @@ from gnc.guidance.cases import Case, get_case
 from gnc.guidance.scaling import Scaling
 from gnc.guidance.socp import ProblemConstants, Structure
 from gnc.models.atmosphere import atmosphere_state
-from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0, pack_params
+from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_AE, P_ATM, P_HSCALE, P_P0, P_RHO0, pack_params
 
 
 @dataclass
@@ -52,6 +54,7 @@ class GuidanceProblem:
         self.consts = ProblemConstants(
             m_dry_hat=self.vehicle.mass.dry_mass_kg / sc.x[I_M],
             t_min_hat=eng.thrust_min_n / sc.u,
+            t_vac_min_hat=(eng.thrust_vac_min_n if s.throttle_floor else 0.0) / sc.u,
             t_max_hat=eng.thrust_max_n / sc.u,
             cos_gimbal=float(np.cos(np.radians(eng.gimbal_max_deg))),
             tan_glide=float(np.tan(np.radians(self.scenario.glide_slope_deg))),
@@ -261,6 +264,36 @@ def trajectory_cost(problem: GuidanceProblem, X, U, sigma, Gamma=None) -> float:
     return s.w_m * mass_term + s.w_T * thrust_term
 
 
+# ------------------------------------------------------------------------------------- Eq. 12 / 18 floor
+@njit(cache=True)
+def thrust_lower_bounds(X, params, t_min_hat, t_vac_min_hat, u_scale, out):
+    """Scaled lower bound of the thrust magnitude at each node of the reference ``X`` (physical), into ``out``.
+
+    ``max(T_min, T_vac_min - A_e P_amb(h_k))`` / ``u_scale``: Eq. 12's ``Gamma >= T_min`` (lossless) or Eq. 18's
+    linearised ``|T| >= T_min`` (SCVx) with the paper's constant ``T_min`` raised to the lit engine's
+    deep-throttle floor, whose net thrust depends on the ambient pressure (Eq. 1's back-pressure term).  The
+    altitude is the reference's, so the bound is exact at convergence.  ``t_vac_min_hat = 0``: the paper's bound.
+    """
+    for k in range(X.shape[0]):
+        lo = t_min_hat
+        if t_vac_min_hat > 0.0:
+            _rho, _drho, P, _dP, _a = atmosphere_state(int(params[P_ATM]), X[k, I_R], params[P_RHO0],
+                                                       params[P_P0], params[P_HSCALE])
+            f = t_vac_min_hat - params[P_AE] * P / u_scale
+            if f > lo:
+                lo = f
+        out[k] = lo
+
+
+def thrust_floor_n(problem: "GuidanceProblem", X) -> np.ndarray:
+    """Per-node lower bound of the thrust magnitude (N) that the problem imposes on trajectory ``X``."""
+    out = np.empty(X.shape[0])
+    c = problem.consts
+    thrust_lower_bounds(np.ascontiguousarray(X, dtype=float), problem.params, c.t_min_hat, c.t_vac_min_hat,
+                        problem.scaling.u, out)
+    return out * problem.scaling.u
+
+
 # ---------------------------------------------------------------------------------------------- checks
 STC_TRIGGER_TOL = 1e-3   # Eq. 10 check: triggered where Q > Q_max (1 + tol); see constraint_violations
 
@@ -270,7 +303,7 @@ def constraint_violations(problem: GuidanceProblem, X, U, Gamma=None) -> dict[st
 
     Keys: mass (kg, Eq. 5), glide_slope (m, Eq. 6), tilt (rad, Eq. 7), omega (rad/s, Eq. 8), quat_norm
     (|1 - |q||, Eq. 9), aoa (rad above alpha_max where Q > Q_max, Eq. 10), gimbal (rad, Eq. 11), thrust_max
-    and thrust_min (N, Eq. 12).
+    and thrust_min (N, Eq. 12, against :func:`thrust_floor_n`).
 
     The state-triggered constraint is checked where ``Q > Q_max (1 + STC_TRIGGER_TOL)``: its trigger is
     linearised about the previous iterate (Eq. 17), so a node converging onto ``Q = Q_max`` from below may end
@@ -299,5 +332,5 @@ def constraint_violations(problem: GuidanceProblem, X, U, Gamma=None) -> dict[st
         "aoa": float(np.max(aoa)) if np.any(trig) else -np.inf,
         "gimbal": float(np.max(gimbal - np.radians(v.engine.gimbal_max_deg))),
         "thrust_max": float(np.max(Tn - v.engine.thrust_max_n)),
-        "thrust_min": float(np.max(v.engine.thrust_min_n - (Gamma if Gamma is not None else Tn))),
+        "thrust_min": float(np.max(thrust_floor_n(problem, X) - (Gamma if Gamma is not None else Tn))),
     }

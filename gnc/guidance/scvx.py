@@ -29,7 +29,7 @@ import numpy as np
 
 from gnc.guidance.discretize import Workspace, discretize
 from gnc.guidance.problem import (GuidanceProblem, objective, objective_model, stc_linearisation,
-                                  trapezoid_weights, usage, usage_weight)
+                                  thrust_lower_bounds, trapezoid_weights, usage, usage_weight)
 from gnc.guidance.reference import cold_guess
 from gnc.guidance.socp import (NONNEG, ZERO, Layout, build_layout, csc_matrix, new_values, virtual_control,
                                write_dynamics, write_linearisations)
@@ -227,6 +227,7 @@ class SCvxGuidance:
         self._dX, self._dU = np.empty((K, NX)), np.empty((K, NU))
         self._nx, self._nu = np.empty(K), np.empty(K)
         self._h_pos = np.empty(K)
+        self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
         self._traj = [_Trajectory(K, problem.case.lossless), _Trajectory(K, problem.case.lossless)]
         self.cax_function = None   # aero-aware guidance (Eq. 31): callable(X) -> c_ax per node
         # solver backend: None = our assembled Clarabel problem; else callable(Subproblem, tol, time_left_s)
@@ -249,8 +250,10 @@ class SCvxGuidance:
         L = inst.layout
         write_dynamics(inst.data, inst.b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, self._ws[1].A, self._ws[1].Bm,
                        self._ws[1].Bp, self._ws[1].S, self._ws[1].z, self.dx, pr.scaling.u, pr.scaling.sigma)
+        c = pr.consts
+        thrust_lower_bounds(X, pr.params, c.t_min_hat, c.t_vac_min_hat, pr.scaling.u, self._t_lo)
         write_linearisations(inst.data, inst.b, X / self.dx, U / pr.scaling.u, L.qn_nodes, L.pQN, L.r_qn,
-                             L.pTay, L.r_tay, pr.consts.t_min_hat)
+                             L.pTay, L.r_tay, L.r_gam, self._t_lo)
 
     # ------------------------------------------------------------------ helpers
     def instance(self, q0_fixed: bool) -> _Instance:
@@ -351,7 +354,9 @@ class SCvxGuidance:
         Xh = np.divide(X, dx, out=self._Xh)
         Uh = np.divide(U, du, out=self._Uh)
         write_dynamics(data, b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, ws.A, ws.Bm, ws.Bp, ws.S, ws.z, dx, du, ds)
-        write_linearisations(data, b, Xh, Uh, L.qn_nodes, L.pQN, L.r_qn, L.pTay, L.r_tay, pr.consts.t_min_hat)
+        c_ = pr.consts
+        thrust_lower_bounds(X, pr.params, c_.t_min_hat, c_.t_vac_min_hat, du, self._t_lo)
+        write_linearisations(data, b, Xh, Uh, L.qn_nodes, L.pQN, L.r_qn, L.pTay, L.r_tay, L.r_gam, self._t_lo)
         # boundary conditions
         init_states = L.init_states
         b[L.r_init:L.r_init + init_states.size] = x0[init_states] / dx[init_states]

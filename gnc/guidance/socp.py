@@ -125,6 +125,7 @@ class Layout:
     r_final: int
     r_qn: np.ndarray
     r_tay: np.ndarray
+    r_gam: np.ndarray     # (K,) lossless: rows -Gamma <= -T_min (Eq. 12 lower bound; empty otherwise)
     r_stc: np.ndarray
     r_radius: np.ndarray
     r_sig_tr: int         # sigma - dsig <= sigma_bar ; -sigma - dsig <= -sigma_bar
@@ -221,6 +222,7 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
         r_tay = np.zeros(0, dtype=np.int64)
         cTay = np.zeros((0, 3), dtype=np.int64)
     else:
+        r_g = np.zeros(0, dtype=np.int64)
         r_tay = R.block(NONNEG, 1, K)
         cTay = R.add(r_tay[:, None], iU)
     if st.stc:
@@ -329,7 +331,7 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
         indptr=indptr, indices=rows[order].astype(np.int64), data0=vals[order], b0=b0,
         pA=pos[cA], pBm=pos[cBm], pBp=pos[cBp], pS=pos[cS], qn_nodes=qn_nodes, pQN=pos[cQN],
         pTay=pos[cTay] if cTay.size else cTay, pSTC=pos[cSTC] if cSTC.size else cSTC,
-        r_dyn=r_dyn, r_init=r_init, r_final=r_final, r_qn=r_qn, r_tay=r_tay, r_stc=r_stc,
+        r_dyn=r_dyn, r_init=r_init, r_final=r_final, r_qn=r_qn, r_tay=r_tay, r_gam=r_g, r_stc=r_stc,
         r_radius=r_radius, r_sig_tr=r_sig_tr, r_trx=r_trx, r_tru=r_tru, r_slew=r_slew,
         c_thrust_cols=c_thrust_cols,
     )
@@ -340,6 +342,7 @@ class ProblemConstants:
     """Scaled constants entering the static part of the SOCP."""
     m_dry_hat: float
     t_min_hat: float
+    t_vac_min_hat: float   # deep-throttle floor (vacuum) of gnc.guidance.problem.thrust_lower_bounds; 0 = off
     t_max_hat: float
     cos_gimbal: float
     tan_glide: float
@@ -369,8 +372,9 @@ def write_dynamics(data, b, pA, pBm, pBp, pS, r_dyn, A, Bm, Bp, S, z, dx, du, ds
 
 
 @njit(cache=True)
-def write_linearisations(data, b, Xh, Uh, qn_nodes, pQN, r_qn, pTay, r_tay, t_min_hat):
-    """Eq. 16 (quaternion norm) and Eq. 18 (thrust lower bound) about the previous iterate (scaled)."""
+def write_linearisations(data, b, Xh, Uh, qn_nodes, pQN, r_qn, pTay, r_tay, r_gam, t_min_hat):
+    """Eq. 16 (quaternion norm) and Eq. 18 (thrust lower bound) about the previous iterate (scaled), and the
+    per-node lower bounds ``t_min_hat`` (K,) of Eq. 18 or of Eq. 12 (rows ``r_gam``, lossless)."""
     for j in range(qn_nodes.shape[0]):
         k = qn_nodes[j]
         nq = 0.0
@@ -384,7 +388,9 @@ def write_linearisations(data, b, Xh, Uh, qn_nodes, pQN, r_qn, pTay, r_tay, t_mi
         nu = np.sqrt(Uh[k, 0] ** 2 + Uh[k, 1] ** 2 + Uh[k, 2] ** 2) + 1e-12
         for i in range(3):
             data[pTay[k, i]] = -Uh[k, i] / nu
-        b[r_tay[k]] = -t_min_hat
+        b[r_tay[k]] = -t_min_hat[k]
+    for k in range(r_gam.shape[0]):
+        b[r_gam[k]] = -t_min_hat[k]
 
 
 def new_values(layout: Layout):

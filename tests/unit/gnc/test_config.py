@@ -40,6 +40,8 @@ def _vehicle_text(**replace):
     ("isp_s = 300.0", "isp_s = 300.0\nispp = 1.0", "ispp"),
     ("wet_mass_kg = 14000.0", "wet_mass_kg = 2000.0", "wet_mass_kg"),
     ("gimbal_max_deg = 10.0", "gimbal_max_deg = 95.0", "gimbal_max_deg"),
+    ("thrust_vac_min_n = 65066.25", "thrust_vac_min_n = 7.0e5", "thrust_vac_min_n"),
+    ("thrust_vac_min_n = 65066.25", "thrust_vac_min_n = -1.0", "thrust_vac_min_n"),
 ])
 def test_bad_vehicle_fields_are_named(tmp_path, old, new, field):
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
