@@ -240,8 +240,10 @@ class FlightSoftware:
             if mode == Mode.POWERED_DESCENT:
                 ctl.fins = True
                 out = ctl.tick_plan(s, self.store.active)
-            elif mode == Mode.TERMINAL:
+            elif mode == Mode.TERMINAL or (mode == Mode.SAFE and ctl.off_pad):
                 out = ctl.tick_terminal(s)
+                if mode == Mode.TERMINAL and ctl.off_pad:      # the defined response to a pad out of reach
+                    self.modes.to(t, Mode.SAFE, ctl.off_pad_reason)
             elif mode == Mode.TOUCHDOWN:
                 out = None
                 cmd[:] = 0.0

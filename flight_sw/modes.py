@@ -9,13 +9,16 @@ TERMINAL           terminal burn below ~2 km, TVC only (gnc.control.terminal); n
 TOUCHDOWN          landed (at rest near the pad, confirmed): engine off, actuators centred (latched)
 SAFE               defined fault response (latched): retro-thrust along ``g e1 + k (v_safe - v)`` (body
                    aligned with the flow, engine first), slowing to a vertical descent at the safe speed; with
-                   no valid sensor data the last thrust is held and the actuators centred
+                   no valid sensor data the last thrust is held and the actuators centred.  Entered from
+                   TERMINAL when the pad is out of reach: the terminal burn then lands softly at the
+                   reachable point ahead (off-pad landing, gnc.control.terminal) and the reason gives the numbers
 =================  ===========================================================================================
 
 Transitions (checked every control tick, in this order): touchdown from any mode; SAFE is latched; sensor data
 invalid or stale for more than ``stale_limit_ticks`` -> SAFE; ENTRY -> POWERED_DESCENT when a plan is active,
 -> SAFE after ``entry_timeout_s`` without one; POWERED_DESCENT -> TERMINAL at the terminal entry (below its altitude, near the pad); the plan
-running out (lost plan) -> TERMINAL below the terminal altitude, else SAFE.
+running out (lost plan) -> TERMINAL below the terminal altitude, else SAFE; TERMINAL -> SAFE when the terminal
+phase declares the pad out of reach (``Controller.off_pad``, set by the flight software after the control tick).
 """
 from __future__ import annotations
 

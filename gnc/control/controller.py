@@ -37,7 +37,8 @@ from numba import njit
 from gnc.config import Environment, Vehicle
 from gnc.control import allocation as al
 from gnc.control.params import Control, GainTable
-from gnc.control.terminal import PHASE_COAST, terminal_demand, terminal_params
+from gnc.control.terminal import (PHASE_BURN, PHASE_COAST, divert_time, off_pad_site, terminal_demand,
+                                  terminal_params)
 from gnc.interfaces import SensorData
 from gnc.control.reference import (MODE_PLAN, MODE_THRUST, NRF, RF_Q, RF_R, RF_T, RF_TI, RF_V, RF_W, PlanTable,
                                    blended_direction, direction_angles, ref_sample)
@@ -437,6 +438,10 @@ class Controller:
         self.tel = np.zeros(NTL)
         self.tp = terminal_params(c.terminal, vehicle, env)
         self.terminal_phase, self.t_go_s, self.terminal_ignited, self.hover_s = -1, 0.0, False, 0.0
+        # the terminal phase flies the state relative to its landing site (the pad, or an off-pad site)
+        self._site_sens = np.zeros(SensorData.SIZE)
+        self.site_yz_m = np.zeros(2)
+        self.off_pad, self.off_pad_reason, self._unreach_s = False, "", 0.0
 
     # actuator groups
     @property
@@ -459,6 +464,8 @@ class Controller:
         """Zero the integrators, the remembered actuator positions and the terminal-phase state."""
         self.mem[:] = 0.0
         self.terminal_phase, self.t_go_s, self.terminal_ignited, self.hover_s = -1, 0.0, False, 0.0
+        self.site_yz_m[:] = 0.0
+        self.off_pad, self.off_pad_reason, self._unreach_s = False, "", 0.0
         self.fins = True
         self.tvc = True
 
@@ -497,10 +504,16 @@ class Controller:
         """One tick of the terminal phase (:mod:`gnc.control.terminal`): coast (fins on), then the burn and
         the final descent with the fins per ``terminal.fins_enabled`` (paper: TVC only)."""
         hover_ok = self.hover_s < self.control.terminal.hover_max_s
-        phase, self.t_go_s, self.terminal_ignited, hovering = terminal_demand(sens, self.tp, self.terminal_ignited,
+        rel = self._site_sens
+        rel[:] = sens
+        rel[S_R + 1] -= self.site_yz_m[0]
+        rel[S_R + 2] -= self.site_yz_m[1]
+        phase, self.t_go_s, self.terminal_ignited, hovering = terminal_demand(rel, self.tp, self.terminal_ignited,
                                                                               hover_ok, self.demand)
         if hovering:
             self.hover_s += self.dt_s
+        if phase == PHASE_BURN and not self.off_pad:
+            self._check_pad_reach(rel)
         self.terminal_phase = phase
         self.fins = True if phase == PHASE_COAST else self.control.terminal.fins_enabled
         return self.tick_demand(sens)
@@ -515,6 +528,29 @@ class Controller:
         d[DM_MODE] = MODE_THRUST
         d[DM_BLEND] = 0.0
         return self.tick_demand(sens)
+
+    def _check_pad_reach(self, rel: np.ndarray) -> None:
+        """Off-pad landing (:mod:`gnc.control.terminal`): while the burn has at least ``t_go_min_s`` to go, if
+        the fastest divert (:func:`divert_time`) cannot stop within ``off_pad_miss_m`` of the pad before
+        touchdown for ``off_pad_confirm_s``, retarget the reachable point ahead and record why."""
+        t = self.control.terminal
+        if t.off_pad_miss_m <= 0.0 or self.t_go_s < t.t_go_min_s:
+            self._unreach_s = 0.0
+            return
+        a = t.lateral_accel_max_m_s2
+        ry, rz, vy, vz = rel[S_R + 1], rel[S_R + 2], rel[S_V + 1], rel[S_V + 2]
+        need = divert_time(ry, rz, vy, vz, a, t.off_pad_miss_m)
+        self._unreach_s = self._unreach_s + self.dt_s if need > self.t_go_s else 0.0
+        if self._unreach_s + 1e-9 < t.off_pad_confirm_s:
+            return
+        sy, sz = off_pad_site(ry, rz, vy, vz, a)
+        self.site_yz_m[0] += sy
+        self.site_yz_m[1] += sz
+        self.off_pad = True
+        self.off_pad_reason = (
+            f"pad out of reach: {math.hypot(ry, rz):.0f} m off at {rel[S_R]:.0f} m altitude, the divert needs "
+            f"{need:.1f} s of the {self.t_go_s:.1f} s left; off-pad landing "
+            f"{math.hypot(self.site_yz_m[0], self.site_yz_m[1]):.0f} m from the pad")
 
     def terminal_entry(self, sens: np.ndarray) -> bool:
         """Whether the terminal phase should start now (below ``altitude_m`` once within ``lateral_max_m`` of

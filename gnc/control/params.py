@@ -176,9 +176,17 @@ class Terminal:
     k_v_per_s: float = 3.0             # final descent: vertical-speed loop
     final_phase_altitude_m: float = 0.0  # above final_altitude_m: the final descent starts here
     upright_altitude_m: float = 30.0   # the tilt cone narrows below this height
+    # off-pad landing: during the burn, when even the fastest divert the lateral authority allows
+    # (gnc.control.terminal.divert_time) cannot bring the vehicle to rest within off_pad_miss_m of the pad
+    # before touchdown, for off_pad_confirm_s, the pad is declared out of reach and the burn retargets the
+    # reachable point ahead (the flight software reports it and enters safe mode); off_pad_miss_m = 0: never
+    off_pad_miss_m: float = 10.0
+    off_pad_confirm_s: float = 0.5
 
     def validate(self):
         _require(self.altitude_m > 0, "altitude_m: must be > 0")
+        _require(self.off_pad_miss_m >= 0, "off_pad_miss_m: must be >= 0 (0: never declare the pad out of reach)")
+        _require(self.off_pad_confirm_s >= 0, "off_pad_confirm_s: must be >= 0")
         _require(0 < self.altitude_min_m <= self.altitude_m, "altitude_min_m: must be in (0, altitude_m]")
         _require(self.lateral_max_m > 0, "lateral_max_m: must be > 0")
         _require(self.hover_max_s >= 0, "hover_max_s: must be >= 0")

@@ -26,6 +26,11 @@ three sub-phases:
   while the horizontal speed exceeds ``hover_lateral_speed_m_s`` -- and a horizontal law that damps the speed
   first (``-k_v v_h - k_p r_h``): a soft touchdown before a precise one.
 
+**Off-pad landing** (the defined response to a pad out of reach, :func:`divert_time`, used by
+:meth:`gnc.control.controller.Controller.tick_terminal`): the caller runs this kernel on the state relative to
+a landing site -- the pad, or once the pad is declared out of reach the reachable point ahead,
+:func:`off_pad_site`.
+
 The thrust direction stays within ``tilt_max_deg`` of the vertical, narrowing linearly below
 ``upright_altitude_m`` (of altitude, down to 4 deg) so that the body comes upright for touchdown; the magnitude stays within
 the engine's range; the attitude reference is ``x_B`` along the thrust (``MODE_THRUST``).
@@ -39,8 +44,8 @@ from numba import njit
 
 from gnc.control.reference import MODE_THRUST
 
-__all__ = ["terminal_demand", "required_deceleration", "terminal_params", "NTP", "PHASE_COAST", "PHASE_BURN",
-           "PHASE_FINAL"]
+__all__ = ["terminal_demand", "required_deceleration", "terminal_params", "divert_time", "rest_to_rest_time",
+           "off_pad_site", "NTP", "PHASE_COAST", "PHASE_BURN", "PHASE_FINAL"]
 
 # parameter vector
 (TP_HF, TP_VTD, TP_TGO_MIN, TP_G0, TP_RE, TP_TILT, TP_TMIN, TP_TMAX, TP_KV, TP_HFINAL, TP_HUP,
@@ -97,6 +102,50 @@ def required_deceleration(h, v_x, tp):
     if V <= tp[TP_VTD]:
         return g
     return (V * V - tp[TP_VTD] * tp[TP_VTD]) / (2.0 * hp) + g
+
+
+@njit(cache=True)
+def rest_to_rest_time(D, u, a):
+    """Shortest time (s) for a double integrator with ``|accel| <= a`` to move by ``D`` (m, along the axis) and
+    stop, from speed ``u`` (m/s, same axis): bang-bang with one switch.  Past the stopping point
+    ``u |u| / (2 a)`` it accelerates first, ``(-u + 2 sqrt(u^2/2 + a D)) / a``; short of it it brakes first and
+    comes back, ``(u + 2 sqrt(u^2/2 - a D)) / a``."""
+    if D >= u * abs(u) / (2.0 * a):
+        return (-u + 2.0 * math.sqrt(max(0.5 * u * u + a * D, 0.0))) / a
+    return (u + 2.0 * math.sqrt(max(0.5 * u * u - a * D, 0.0))) / a
+
+
+@njit(cache=True)
+def divert_time(ry, rz, vy, vz, a, miss):
+    """Shortest time (s) to come to rest horizontally within ``miss`` (m) of the pad, with horizontal
+    acceleration at most ``a`` on each axis: along the line to the pad, :func:`rest_to_rest_time` to the
+    nearest point of ``[d - miss, d + miss]`` (just stopping if the stopping point is already inside); across
+    it, stopping the cross speed.  Both axes get the whole ``a`` -- an optimistic bound, so a pad declared out
+    of reach by it is out of reach."""
+    d = math.sqrt(ry * ry + rz * rz)
+    if d > 1e-9:
+        ey, ez = -ry / d, -rz / d                      # towards the pad
+    else:
+        sp = math.sqrt(vy * vy + vz * vz)
+        ey, ez = (vy / sp, vz / sp) if sp > 1e-9 else (1.0, 0.0)
+    u = vy * ey + vz * ez
+    w = abs(-vy * ez + vz * ey)
+    stop = u * abs(u) / (2.0 * a)
+    if d - miss <= stop <= d + miss:
+        t_along = abs(u) / a
+    elif stop < d - miss:
+        t_along = rest_to_rest_time(d - miss, u, a)
+    else:
+        t_along = rest_to_rest_time(d + miss, u, a)
+    return max(t_along, w / a)
+
+
+@njit(cache=True)
+def off_pad_site(ry, rz, vy, vz, a):
+    """The off-pad landing site: where the horizontal motion stops braking at half the authority ``a``,
+    ``r_h + v_h |v_h| / a`` (m, horizontal components of r_I)."""
+    sp = math.sqrt(vy * vy + vz * vz)
+    return ry + vy * sp / a, rz + vz * sp / a
 
 
 @njit(cache=True)

@@ -7,8 +7,8 @@ from hypothesis import given, settings, strategies as st
 
 from gnc.config import load_environment, load_vehicle
 from gnc.control.params import load_control
-from gnc.control.terminal import (PHASE_BURN, PHASE_COAST, PHASE_FINAL, TP_HF, TP_VTD, required_deceleration,
-                                  terminal_demand, terminal_params)
+from gnc.control.terminal import (PHASE_BURN, PHASE_COAST, PHASE_FINAL, TP_HF, TP_VTD, divert_time, off_pad_site,
+                                  required_deceleration, rest_to_rest_time, terminal_demand, terminal_params)
 
 VEH = load_vehicle()
 ENV = load_environment()
@@ -148,3 +148,92 @@ def test_point_mass_far_off_the_pad_does_not_overshoot():
     still arrives with ~12 m/s of horizontal speed: this case is out of the terminal phase's reach."""
     r, v, m, _t = fly_point_mass((500.0, 0.0, -230.0), (-115.0, 0.0, 16.0), ignited=True)
     assert abs(r[2]) < 60.0
+
+
+# ------------------------------------------------------------------------------- off-pad landing
+def _at_rest_after(T, u, a, sign):
+    """Independent kinematics: where a double integrator starting at 0 with speed u ends after exactly T s
+    of acceleration sign * a then -sign * a, durations fixed by ending at rest (None if impossible)."""
+    t1 = 0.5 * (T - sign * u / a)
+    t2 = 0.5 * (T + sign * u / a)
+    if t1 < -1e-12 or t2 < -1e-12:
+        return None
+    v1 = u + sign * a * t1
+    return u * t1 + 0.5 * sign * a * t1 * t1 + v1 * t2 - 0.5 * sign * a * t2 * t2
+
+
+def test_rest_to_rest_time_closed_forms():
+    assert rest_to_rest_time(0.0, 0.0, 3.0) == 0.0
+    assert rest_to_rest_time(150.0, 0.0, 6.0) == pytest.approx(2 * math.sqrt(150.0 / 6.0))
+    assert rest_to_rest_time(10.0 ** 2 / (2 * 5.0), 10.0, 5.0) == pytest.approx(2.0)    # just braking
+    assert rest_to_rest_time(0.0, 10.0, 5.0) == pytest.approx(2.0 + 2.0 * math.sqrt(2.0))  # stop, come back
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-300.0, 300.0), st.floats(-40.0, 40.0), st.floats(1.0, 8.0))
+def test_rest_to_rest_time_is_the_shortest_bang_bang(D, u, a):
+    """At T a one-switch profile ends at rest exactly on D; 1 % sooner, the positions reachable at rest
+    (between the two one-switch profiles) do not contain D."""
+    T = rest_to_rest_time(D, u, a)
+    ends = [p for p in (_at_rest_after(T, u, a, +1), _at_rest_after(T, u, a, -1)) if p is not None]
+    assert min(abs(p - D) for p in ends) < 1e-6 * (1.0 + abs(D) + u * u / a)
+    if T > 1e-3:
+        ends = [p for p in (_at_rest_after(0.99 * T, u, a, +1), _at_rest_after(0.99 * T, u, a, -1))
+                if p is not None]
+        if ends:
+            assert not (min(ends) <= D <= max(ends))
+    assert rest_to_rest_time(D, u, a) == pytest.approx(rest_to_rest_time(-D, -u, a), abs=1e-9)
+
+
+def test_divert_time_within_the_miss_disc():
+    a = 6.0
+    assert divert_time(0.0, -5.0, 0.0, 0.0, a, 10.0) == 0.0                 # already within 10 m, at rest
+    assert divert_time(0.0, -230.0, 0.0, 0.0, a, 10.0) == pytest.approx(2 * math.sqrt(220.0 / a))
+    assert divert_time(0.0, -230.0, 0.0, 0.0, a, 0.0) == pytest.approx(2 * math.sqrt(230.0 / a))
+    # a cross speed of 12 m/s takes 2 s to stop, whatever the along-track
+    assert divert_time(0.0, -5.0, 12.0, 0.0, a, 10.0) == pytest.approx(2.0)
+    sy, sz = off_pad_site(0.0, -230.0, 0.0, 16.0, a)
+    assert (sy, sz) == pytest.approx((0.0, -230.0 + 16.0 ** 2 / a))         # half the authority to stop
+
+
+def _terminal_controller():
+    from gnc.control.controller import Controller
+    from gnc.control.params import load_gains
+    ctl_params = load_control()
+    return Controller(VEH, ENV, ctl_params, load_gains(control=ctl_params), 0.01)
+
+
+def test_pad_out_of_reach_is_declared_with_a_reachable_site_and_the_numbers():
+    """500 m up, 230 m off laterally at 115 m/s down: no divert within the tilt cone makes it (see the
+    point-mass test above).  After off_pad_confirm_s of the burn the controller retargets the point ahead."""
+    ctl = _terminal_controller()
+    s = sens(500.0, 0.0, -230.0, -115.0, 0.0, 16.0)
+    n = int(round(TERM.off_pad_confirm_s / 0.01))
+    for i in range(n + 1):
+        ctl.tick_terminal(s)
+        assert ctl.off_pad == (i >= n - 1) or ctl.off_pad == (i >= n)
+    assert ctl.off_pad
+    assert ctl.site_yz_m == pytest.approx((0.0, -230.0 + 16.0 ** 2 / TERM.lateral_accel_max_m_s2))
+    assert "pad out of reach: 230 m off at 500 m altitude" in ctl.off_pad_reason
+    ctl.reset()
+    assert not ctl.off_pad and np.all(ctl.site_yz_m == 0.0)
+
+
+@pytest.mark.parametrize("r0, v0", [((2000.0, 0.0, -60.0), (-250.0, 0.0, 10.0)),
+                                    ((1500.0, 30.0, 40.0), (-120.0, -3.0, -5.0)),
+                                    ((500.0, 0.0, -80.0), (-115.0, 0.0, 16.0))])
+def test_reachable_pads_are_never_declared_out_of_reach(r0, v0):
+    """The controller on the point mass of fly_point_mass's cases (and a 80 m divert from 500 m): the
+    off-pad check runs every burn tick and stays quiet."""
+    ctl = _terminal_controller()
+    r, v, m = np.array(r0), np.array(v0), 8000.0
+    for _ in range(6000):
+        s = sens(r[0], r[1], r[2], v[0], v[1], v[2], m)
+        ctl.tick_terminal(s)
+        T = ctl.demand[0:3]
+        v = v + (T / m + np.array([-g_at(r[0]), 0.0, 0.0])) * 0.01
+        r = r + v * 0.01
+        if r[0] <= 0.0:
+            break
+    assert not ctl.off_pad, ctl.off_pad_reason
+    assert math.hypot(r[1], r[2]) < 5.0
