@@ -351,6 +351,7 @@ class FlightSoftware:
         sch = self.scheduler
         return {
             "mode": self.modes.mode.label,
+            "safe_reason": self.modes.safe_reason,        # "" unless safe mode was entered
             "transitions": self.modes.log(),
             "guidance_requests": self.worker.requests,
             "guidance_fallback_requests": self.fallback_requests,

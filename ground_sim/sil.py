@@ -267,6 +267,7 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
         "ended_by": ps["event"],
         "end_reason": ps["reason"],
         "final_mode": fs["mode"],
+        "safe_reason": fs["safe_reason"],
         "predicted_final_mass_kg": m_pred,
         "final_mass_error_pct": 100.0 * (m_f - m_pred) / m_pred if m_pred and math.isfinite(m_pred) else None,
         "tilt_at_touchdown_deg": ps.get("tilt_at_touchdown_deg"),

@@ -165,7 +165,7 @@ def build_flight_software(cfg: FswNodeConfig, clock=time.perf_counter, solver=No
     fsw_params_ = dataclasses.replace(fsw_params_, guidance=g)
     if solver is None:
         _problem, solver = make_guidance(case, g.nodes, aero_aware, g.tuned_scenario(scenario), vehicle, env,
-                                     throttle_floor=g.throttle_floor)
+                                         throttle_floor=g.throttle_floor)
     control = load_control()
     return FlightSoftware(fsw_params_, control, load_gains(control=control), vehicle, env, solver=solver,
                           clock=clock)

@@ -208,7 +208,7 @@ def sim_metrics(plant: dict | None, fsw: dict | None, ch: SimChoices, case: str 
         "touchdown_time_s": ps.get("t_final_s") if touchdown else None,
         "guidance_updates": fs.get("guidance_updates"), "guidance_rejected": fs.get("guidance_rejected"),
         "cycle_slips": fs.get("cycle_slips"), "ended_by": ps.get("event"), "end_reason": ps.get("reason"),
-        "final_mode": fs.get("mode"), "predicted_final_mass_kg": m_pred,
+        "final_mode": fs.get("mode"), "safe_reason": fs.get("safe_reason", ""), "predicted_final_mass_kg": m_pred,
         "final_mass_error_pct": 100.0 * (m_f - m_pred) / m_pred if ok_pred else None,
         "tilt_at_touchdown_deg": ps.get("tilt_at_touchdown_deg"), "max_q_pa": ps.get("max_dynamic_pressure_pa"),
         "guidance_requests": fs.get("guidance_requests"), "rejections": fs.get("rejections"),

@@ -119,7 +119,8 @@ _SIL_FIELDS = {"guidance_updates": "guidance.updates", "guidance_rejected": "gui
                "predicted_final_mass_kg": "guidance.predicted_final_mass_kg",
                "final_mass_error_pct": "guidance.final_mass_error_pct", "rejections": "guidance.rejections",
                "cycle_slips": "fsw.cycle_slips_wall", "control_overruns": "fsw.control_overruns_wall",
-               "max_cycle_s": "fsw.max_cycle_wall_s", "final_mode": "fsw.final_mode", "faults": "fsw.faults"}
+               "max_cycle_s": "fsw.max_cycle_wall_s", "final_mode": "fsw.final_mode", "faults": "fsw.faults",
+               "safe_reason": "fsw.safe_reason"}
 
 
 def parse_closed_loop_case(case: str | None) -> dict:

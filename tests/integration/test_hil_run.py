@@ -357,3 +357,23 @@ def test_soak_flies_back_to_back_flights_in_the_same_processes_and_samples_memor
     for pid in (p for v in pids.values() for p in v):
         assert not _alive(pid)
 
+
+
+# ------------------------------------------------------------------------------------------------ the issue's case
+def test_full_flight_through_the_acceptance_fault_profile_lands_or_goes_safe(tmp_path):
+    """A whole re-entry over the faulty link (20 % loss, 1 % corruption, duplication and reordering both ways,
+    one 100 ms stall; ground_sim/data/fault_profiles/acceptance.toml), paced at twice real time: the vehicle
+    lands within the closed-loop bounds (10 m, 2 m/s) or enters the defined safe mode with its reason (an
+    off-pad landing when lost re-plans left the pad out of the terminal burn's reach)."""
+    r = _rlv(["hil", "run", "--fault-profile", "acceptance", "--speed", "2", "--no-compare", "--json",
+              "--out", str(tmp_path)], timeout=600)
+    assert r.returncode in (0, 1), r.stderr[-3000:]
+    rep = json.loads(r.stdout)
+    m = rep["metrics"]
+    proxy = rep["link"]["proxy"]
+    assert proxy["plant_to_fsw"]["dropped"] > 0 and proxy["fsw_to_plant"]["dropped"] > 0   # the faults happened
+    fsw = json.loads((tmp_path / "fsw_summary.json").read_text())["fsw"]
+    if m["ended_by"] == "touchdown" and m["lateral_error_m"] <= 10.0 and m["final_speed_m_s"] <= 2.0:
+        return
+    safe = [t for t in fsw["transitions"] if t["to"] == "safe"]
+    assert safe and safe[0]["reason"] and fsw["safe_reason"] == m["safe_reason"] == safe[0]["reason"], (m, fsw)
