@@ -5,7 +5,7 @@ mode               behaviour (flight_sw.fsw)
 =================  ===========================================================================================
 ENTRY              waiting for the first accepted plan: the safe law below
 POWERED_DESCENT    following the stored plan (gnc.control: lookup, PID, allocation); re-plans every 10 s
-TERMINAL           terminal burn below ~2 km, TVC only (gnc.control.terminal); no more re-plans
+TERMINAL           terminal burn below 1 km, TVC only (gnc.control.terminal); no more re-plans
 TOUCHDOWN          landed (at rest near the pad, confirmed): engine off, actuators centred (latched)
 SAFE               defined fault response (latched): retro-thrust along ``g e1 + k (v_safe - v)`` (body
                    aligned with the flow, engine first), slowing to a vertical descent at the safe speed; with

@@ -9,7 +9,7 @@ the fallback body-axis direction, the reference angular rate and the attitude mo
 * :func:`plan_demand` -- the stored plan sampled at ``t`` (:mod:`gnc.control.reference`) plus, optionally, the
   trajectory-tracking correction ``T_I += m sat(k_r (r_ref - r) + k_v (v_ref - v))`` (the plan is only
   refreshed every 10 s; this closes the translational loop in between);
-* :func:`gnc.control.terminal.terminal_demand` -- the terminal phase below ~2 km (TVC only);
+* :func:`gnc.control.terminal.terminal_demand` -- the terminal phase below 1 km (TVC only);
 * :func:`hold_demand` -- body vertical, a given thrust (entry and safe modes).
 
 **Stage B -- :func:`control_law`**: the reference direction ``d_I`` (along ``T_I`` in ``"thrust"`` mode --
@@ -64,7 +64,8 @@ NDM = 14
 
 # control parameter vector
 (CP_KR, CP_KV, CP_AMAX, CP_TRACK, CP_ILIM, CP_AERO_FF, CP_KROLL, CP_WERR, CP_COS_TILT, CP_TMIN, CP_TMAX,
- CP_FIN_X, CP_FIN_R, CP_FIN_S, CP_CAX, CP_TAN_TRACK, CP_DIR_RATE, CP_EREF, CP_SMIN, NCP) = range(20)
+ CP_FIN_X, CP_FIN_R, CP_FIN_S, CP_CAX, CP_TAN_TRACK, CP_DIR_RATE, CP_EREF, CP_SMIN, CP_TVMIN, CP_OFF_FRAC,
+ NCP) = range(22)
 
 # actuator-demand vector: [thrust_vac, gimbal_y, gimbal_z, fin1..fin4]
 NCMD = 7
@@ -229,6 +230,11 @@ def control_law(sens, dm, p, cp, h_pts, G, mach_tab, cn_tab, lim, mem, dt, out, 
         T_net = cp[CP_TMIN]
     if T_net > cp[CP_TMAX]:
         T_net = cp[CP_TMAX]
+    # engine off for demands well under the lit engine's deep-throttle floor (net of back pressure): the
+    # plant would raise them to the floor and brake the vehicle off its plan
+    engine_off = cp[CP_OFF_FRAC] > 0.0 and Tn < cp[CP_OFF_FRAC] * (cp[CP_TVMIN] - p[P_AE] * P)
+    if engine_off:
+        T_net = 0.0
     # current pitch/yaw angular-acceleration authority (rad/s^2): TVC at this thrust + fins at this Q
     fin_room = lim[al.AL_FLIM] - lim[al.AL_ROLL_SHARE] if lim[al.AL_FINS_ON] > 0.5 else 0.0
     tvc_auth = x_cg * T_net * math.sin(lim[al.AL_GLIM]) if lim[al.AL_TVC_ON] > 0.5 else 0.0
@@ -351,7 +357,7 @@ def control_law(sens, dm, p, cp, h_pts, G, mach_tab, cn_tab, lim, mem, dt, out, 
         mem[MEM_PREV + i] = alloc[i]
     mem[MEM_INIT] = 1.0
     # ---- outputs
-    out[0] = T_net + p[P_AE] * P
+    out[0] = 0.0 if engine_off else T_net + p[P_AE] * P
     for i in range(6):
         out[1 + i] = alloc[i]
     tel[T_TH] = math.atan2(-bz, bx)
@@ -406,6 +412,8 @@ class Controller:
         cp[CP_COS_TILT] = math.cos(math.radians(c.pid.tilt_max_deg))
         cp[CP_TMIN] = vehicle.engine.thrust_min_n
         cp[CP_TMAX] = vehicle.engine.thrust_max_n
+        cp[CP_TVMIN] = vehicle.engine.thrust_vac_min_n
+        cp[CP_OFF_FRAC] = c.allocation.engine_off_below_floor
         cp[CP_FIN_X], cp[CP_FIN_R], cp[CP_FIN_S] = c.fins.station_m, c.fins.radial_arm_m, c.fins.area_m2
         cp[CP_CAX] = vehicle.aero.c_ax
         cp[CP_TAN_TRACK] = math.tan(math.radians(c.tracking.max_angle_deg))

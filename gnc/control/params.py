@@ -90,6 +90,9 @@ class Allocation:
     fin_rate_limit_deg_s: float = 70.0
     roll_fin_share_deg: float = 5.0          # fin deflection reserved for the roll damper
     moment_tolerance: float = 0.02           # |M_achieved - M_cmd| > tol |M_cmd| (+ 1 N m) is "unmet"
+    # engine off (0 demand) when the wanted net thrust is under this fraction of the deep-throttle floor's
+    # net thrust (vehicle.engine.thrust_vac_min_n - A_e P_amb); 0 = never (the plant raises it to the floor)
+    engine_off_below_floor: float = 0.0
 
     def validate(self):
         _require(self.tvc_thrust_threshold_n >= 0, "tvc_thrust_threshold_n: must be >= 0")
@@ -98,6 +101,7 @@ class Allocation:
         _require(self.gimbal_rate_limit_deg_s > 0 and self.fin_rate_limit_deg_s > 0, "rate limits: must be > 0")
         _require(0 <= self.roll_fin_share_deg <= self.fin_limit_deg, "roll_fin_share_deg: must be in [0, fin_limit]")
         _require(self.moment_tolerance >= 0, "moment_tolerance: must be >= 0")
+        _require(0 <= self.engine_off_below_floor <= 1, "engine_off_below_floor: must be in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -153,7 +157,7 @@ class Design:
 
 @dataclass(frozen=True)
 class Terminal:
-    """Terminal phase (paper, Simulation results: below ~2 km, TVC only) -- closed-form feedback guidance."""
+    """Terminal phase (paper, Simulation results: "lower than 2 km"; here below 1 km, TVC only) -- closed-form feedback guidance."""
     enabled: bool = True
     altitude_m: float = 2000.0         # switch-over altitude ...
     lateral_max_m: float = 100.0       # ... once the plan has brought the vehicle this close (horizontally) ...

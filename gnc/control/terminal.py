@@ -1,4 +1,4 @@
-"""Terminal phase below ~2 km, TVC only (paper, "Simulation results": *design a proper guidance algorithm for
+"""Terminal phase below 1 km, TVC only (paper, "Simulation results": *design a proper guidance algorithm for
 the end of the flight until pinpoint landing (starting for example at an altitude lower than 2 km), as in
 (Reference 5) where a powered-descent guidance algorithm is used considering only the TVC system*).
 
@@ -23,8 +23,9 @@ three sub-phases:
   horizontal acceleration capped at ``lateral_accel_max_m_s2``), so the body can come upright.
 * **final descent** below ``h_f + final_phase_altitude_m`` (or once the fall is stopped): vertical speed
   ``-clip(h' / t_go_min, v_td, v_final_max)`` tracked with gravity feedforward -- or a hover (vertical speed 0)
-  while the horizontal speed exceeds ``hover_lateral_speed_m_s`` -- and a horizontal law that damps the speed
-  first (``-k_v v_h - k_p r_h``): a soft touchdown before a precise one.
+  while the horizontal speed would still exceed ``hover_lateral_speed_m_s`` at the ground after the descent's
+  damping, ``|v_h| exp(-k_v h / v_td)`` -- and a horizontal law that damps the speed first
+  (``-k_v v_h - k_p r_h``): a soft touchdown before a precise one.
 
 **Off-pad landing** (the defined response to a pad out of reach, :func:`divert_time`, used by
 :meth:`gnc.control.controller.Controller.tick_terminal`): the caller runs this kernel on the state relative to
@@ -212,7 +213,10 @@ def terminal_demand(sens, tp, ignited, hover_ok, dm):
         phase = PHASE_FINAL
         v_cmd = -min(max(vtd, max(hp, 0.0) / tp[TP_TGO_MIN]), tp[TP_VFINAL])
         vh = math.sqrt(vy * vy + vz * vz)
-        if hover_ok and vh > tp[TP_VHMAX] and h > 0.5 * tp[TP_HF]:
+        # hover only while the damping below would not bring the horizontal speed under the threshold by
+        # the ground: vh exp(-k t) with t the final descent's time left at touchdown speed
+        vh_td = vh * math.exp(-tp[TP_KVH] * max(h, 0.0) / max(vtd, 0.1))
+        if hover_ok and vh_td > tp[TP_VHMAX] and h > 0.5 * tp[TP_HF]:
             v_cmd = 0.0                        # hover until the horizontal speed is damped
             hovering = True
         ax = g + tp[TP_KV] * (v_cmd - vx)

@@ -1,10 +1,9 @@
 """Closed loop (ground_sim.sil, ``rlv sim``): the real plant and the flight software on one simulated clock.
 
-Asserted for the nominal flight of ``rlv sim`` (its default case LosslessTime2, drag model, no wind; the
-set-1 minimum-time cases land as precisely but end about 4 % below their plan's mass: their terminal burn
-starts with a larger divert left): the issue's goal (10 m, 2 m/s, the final mass
-within 3 % of the last accepted plan's prediction), a touchdown upright, and the flight software declaring the
-landing (engine off) once the vehicle rests on the pad.
+Asserted for the nominal flight of ``rlv sim`` (its default case LosslessTime2, drag model, no wind) and for
+the paper's other three minimum-time cases (Figure 7): the issue's goal (10 m, 2 m/s, the final mass within 3 %
+of the last accepted plan's prediction), a touchdown upright, and the flight software declaring the landing
+(engine off) once the vehicle rests on the pad.
 """
 import json
 import subprocess
@@ -53,6 +52,17 @@ def test_nominal_closed_loop_flight_lands(tmp_path):
     # the plan was followed: during powered descent the flown altitude stays near the reference
     pd = tel["mode"] == 1
     assert np.max(np.abs(tel["r_x_m"][pd] - tel["ref_r_x_m"][pd])) < 300.0
+
+
+@pytest.mark.parametrize("case", ["SCVxTime1", "LosslessTime1", "SCVxTime2"])
+def test_minimum_time_cases_land_within_the_goal(case):
+    """Figure 7's other rows, deterministic (iteration-capped guidance, worst-case plan latency)."""
+    from flight_sw.params import load_fsw
+    s = run_sil(SilConfig(case=case, fsw=load_fsw().deterministic())).summary
+    assert s["ended_by"] == "touchdown" and s["final_mode"] == "touchdown", s["end_reason"]
+    assert s["lateral_error_m"] <= 10.0 and s["final_speed_m_s"] <= 2.0
+    assert abs(s["final_mass_error_pct"]) <= 3.0
+    assert s["tilt_at_touchdown_deg"] < 8.0
 
 
 def test_injected_faults_get_their_defined_responses():

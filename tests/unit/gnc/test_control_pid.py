@@ -190,3 +190,23 @@ def test_tick_allocates_nothing():
     tracemalloc.stop()
     assert out is out0 and out.shape == (NCMD,)
     assert a1 - a0 < 2048 and peak - a0 < 8192
+
+
+def test_engine_off_for_demands_well_under_the_throttle_floor():
+    """Under engine_off_below_floor of the floor's net thrust (T_vac_min - A_e P) the demand is 0 (engine
+    off, as the plans' T ~ 0 coasts); above it, or with the option off, the usual vacuum demand."""
+    h = 2000.0
+    P = us76(h)[1]
+    floor_net = VEH.engine.thrust_vac_min_n - VEH.engine.nozzle_exit_area_m2 * P
+    frac = CTL.allocation.engine_off_below_floor
+    assert frac > 0
+    ctl = Controller(VEH, ENV, CTL, GAINS, 0.01)
+    ctl.tick_hold(sensor(r=(h, 0, 0), v=(-200.0, 0, 0)), 0.9 * frac * floor_net)
+    assert ctl.out[0] == 0.0 and ctl.tel[TEL["T_cmd_net"]] == 0.0
+    ctl.tick_hold(sensor(r=(h, 0, 0), v=(-200.0, 0, 0)), 1.1 * frac * floor_net)
+    assert ctl.out[0] == pytest.approx(1.1 * frac * floor_net + VEH.engine.nozzle_exit_area_m2 * P, rel=1e-12)
+    import dataclasses
+    off = dataclasses.replace(CTL, allocation=dataclasses.replace(CTL.allocation, engine_off_below_floor=0.0))
+    ctl = Controller(VEH, ENV, off, GAINS, 0.01)
+    ctl.tick_hold(sensor(r=(h, 0, 0), v=(-200.0, 0, 0)), 1e3)
+    assert ctl.out[0] == pytest.approx(1e3 + VEH.engine.nozzle_exit_area_m2 * P, rel=1e-12)

@@ -70,11 +70,22 @@ def test_tilt_cone_and_thrust_limits():
 
 def test_final_descent_hovers_while_sliding():
     dm = np.zeros(14)
-    s = sens(TP[TP_HF], 0.0, 0.0, -0.5, 2.0, 0.0)
+    s = sens(TP[TP_HF], 0.0, 0.0, -0.5, 5.0, 0.0)
     phase, _, _, hov = terminal_demand(s, TP, True, True, dm)
     assert phase == PHASE_FINAL and hov and dm[1] < 0          # hover, brake the slide
     phase, _, _, hov = terminal_demand(s, TP, True, False, dm)  # hover time used up: descend anyway
     assert not hov
+
+
+def test_final_descent_does_not_hover_for_a_slide_the_descent_damps():
+    """2 m/s at h_f = 4 m: the final descent's lateral damping, exp(-k h / v_td), brings it under the hover
+    threshold by the ground, so the vehicle descends at once (each second of hover is ~40 kg)."""
+    dm = np.zeros(14)
+    vh = 2.0
+    assert vh * math.exp(-TERM.final_lateral_damping_per_s * TP[TP_HF] / TERM.touchdown_speed_m_s) \
+        < TERM.hover_lateral_speed_m_s < vh
+    phase, _, _, hov = terminal_demand(sens(TP[TP_HF], 0.0, 0.0, -0.5, vh, 0.0), TP, True, True, dm)
+    assert phase == PHASE_FINAL and not hov and dm[1] < 0     # descending while braking the slide
 
 
 def fly_point_mass(r, v, m=8000.0, dt=0.01, ignited=False):
