@@ -25,7 +25,9 @@ and is clamped; when the current authority ``(l T sin(delta_max) + |E_fin| delta
 ``Kp * authority_error_rad`` -- the design tool's own bandwidth rule -- the gains are scaled in frequency,
 ``Kp s^2, Ki s^3, Kd s``, as a low-thrust, low-Q flight needs); a roll damper ``M_x = -k J_A omega_x`` on the fins; the aero moment of the on-board spherical
 model (Eq. 15) cancelled as a feedforward; then :func:`gnc.control.allocation.allocate`.  The engine demand is
-the vacuum thrust ``T_net + A_e P_amb(h)`` (Eq. 1's back-pressure term, :mod:`gnc.interfaces`).
+the vacuum thrust ``T_net + A_e P_amb(h)`` (Eq. 1's back-pressure term, :mod:`gnc.interfaces`), or 0 (engine
+off, no TVC authority: the fins alone) for a net demand under ``allocation.engine_off_below_floor`` of the deep-throttle
+floor's net thrust ``T_vac_min - A_e P_amb(h)`` -- the plans' ``T ~ 0`` coasts, which the lit engine cannot fly.
 """
 from __future__ import annotations
 

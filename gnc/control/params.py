@@ -157,7 +157,8 @@ class Design:
 
 @dataclass(frozen=True)
 class Terminal:
-    """Terminal phase (paper, Simulation results: "lower than 2 km"; here below 1 km, TVC only) -- closed-form feedback guidance."""
+    """Terminal phase (paper, Simulation results: "lower than 2 km"; here below 1 km, TVC only) -- closed-form
+    feedback guidance."""
     enabled: bool = True
     altitude_m: float = 2000.0         # switch-over altitude ...
     lateral_max_m: float = 100.0       # ... once the plan has brought the vehicle this close (horizontally) ...
@@ -174,7 +175,7 @@ class Terminal:
     lateral_accel_max_m_s2: float = 6.0
     lateral_ignition_fraction: float = 0.5
     lateral_lead_s: float = 2.0        # horizontal errors nulled this long before touchdown
-    hover_lateral_speed_m_s: float = 0.5   # final descent: hover while the horizontal speed is above this
+    hover_lateral_speed_m_s: float = 0.5   # final descent: hover while the slide predicted at the ground is above
     final_lateral_damping_per_s: float = 1.0
     final_lateral_kp_per_s2: float = 0.05
     k_v_per_s: float = 3.0             # final descent: vertical-speed loop

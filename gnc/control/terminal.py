@@ -24,8 +24,8 @@ three sub-phases:
 * **final descent** below ``h_f + final_phase_altitude_m`` (or once the fall is stopped): vertical speed
   ``-clip(h' / t_go_min, v_td, v_final_max)`` tracked with gravity feedforward -- or a hover (vertical speed 0)
   while the horizontal speed would still exceed ``hover_lateral_speed_m_s`` at the ground after the descent's
-  damping, ``|v_h| exp(-k_v h / v_td)`` -- and a horizontal law that damps the speed first
-  (``-k_v v_h - k_p r_h``): a soft touchdown before a precise one.
+  damping, ``max(|v_h| exp(-k h / v_td), |v_h| - g tan(4 deg) h / v_td)`` -- and a horizontal law that damps
+  the speed first (``-k_v v_h - k_p r_h``): a soft touchdown before a precise one.
 
 **Off-pad landing** (the defined response to a pad out of reach, :func:`divert_time`, used by
 :meth:`gnc.control.controller.Controller.tick_terminal`): the caller runs this kernel on the state relative to
@@ -213,9 +213,11 @@ def terminal_demand(sens, tp, ignited, hover_ok, dm):
         phase = PHASE_FINAL
         v_cmd = -min(max(vtd, max(hp, 0.0) / tp[TP_TGO_MIN]), tp[TP_VFINAL])
         vh = math.sqrt(vy * vy + vz * vz)
-        # hover only while the damping below would not bring the horizontal speed under the threshold by
-        # the ground: vh exp(-k t) with t the final descent's time left at touchdown speed
-        vh_td = vh * math.exp(-tp[TP_KVH] * max(h, 0.0) / max(vtd, 0.1))
+        # hover only while the descent would reach the ground sliding faster than the threshold: over the
+        # time left at touchdown speed, t = h / v_td, the damping below slows the slide to vh exp(-k t), but
+        # never faster than the 4-degree cone at the pad allows, vh - g tan(4 deg) t
+        t_left = max(h, 0.0) / max(vtd, 0.1)
+        vh_td = max(vh * math.exp(-tp[TP_KVH] * t_left), vh - g * 0.07 * t_left)
         if hover_ok and vh_td > tp[TP_VHMAX] and h > 0.5 * tp[TP_HF]:
             v_cmd = 0.0                        # hover until the horizontal speed is damped
             hovering = True

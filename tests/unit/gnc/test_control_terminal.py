@@ -77,15 +77,17 @@ def test_final_descent_hovers_while_sliding():
     assert not hov
 
 
-def test_final_descent_does_not_hover_for_a_slide_the_descent_damps():
-    """2 m/s at h_f = 4 m: the final descent's lateral damping, exp(-k h / v_td), brings it under the hover
-    threshold by the ground, so the vehicle descends at once (each second of hover is ~40 kg)."""
+@pytest.mark.parametrize("vh, hovers", [(1.5, False), (2.5, True)])
+def test_final_descent_hovers_only_for_a_slide_the_descent_cannot_damp(vh, hovers):
+    """At h_f = 4 m the descent takes h / v_td; over it the lateral damping slows the slide to
+    vh exp(-k t), but no faster than the 4-degree cone allows, vh - g tan(4 deg) t.  1.5 m/s is damped by
+    the ground (descend at once: each second of hover is ~40 kg), 2.5 m/s is not (hover first)."""
     dm = np.zeros(14)
-    vh = 2.0
-    assert vh * math.exp(-TERM.final_lateral_damping_per_s * TP[TP_HF] / TERM.touchdown_speed_m_s) \
-        < TERM.hover_lateral_speed_m_s < vh
+    t = TP[TP_HF] / TERM.touchdown_speed_m_s
+    at_ground = max(vh * math.exp(-TERM.final_lateral_damping_per_s * t), vh - g_at(TP[TP_HF]) * 0.07 * t)
+    assert (at_ground > TERM.hover_lateral_speed_m_s) == hovers and vh > TERM.hover_lateral_speed_m_s
     phase, _, _, hov = terminal_demand(sens(TP[TP_HF], 0.0, 0.0, -0.5, vh, 0.0), TP, True, True, dm)
-    assert phase == PHASE_FINAL and not hov and dm[1] < 0     # descending while braking the slide
+    assert phase == PHASE_FINAL and hov == hovers and dm[1] < 0     # braking the slide either way
 
 
 def fly_point_mass(r, v, m=8000.0, dt=0.01, ignited=False):
