@@ -250,8 +250,8 @@ class SCvxGuidance:
         L = inst.layout
         write_dynamics(inst.data, inst.b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, self._ws[1].A, self._ws[1].Bm,
                        self._ws[1].Bp, self._ws[1].S, self._ws[1].z, self.dx, pr.scaling.u, pr.scaling.sigma)
-        c = pr.consts
-        thrust_lower_bounds(X, pr.params, c.t_min_hat, c.t_vac_min_hat, pr.scaling.u, self._t_lo)
+        pc = pr.consts
+        thrust_lower_bounds(X, pr.params, pc.t_min_hat, pc.t_vac_min_hat, pr.scaling.u, self._t_lo)
         write_linearisations(inst.data, inst.b, X / self.dx, U / pr.scaling.u, L.qn_nodes, L.pQN, L.r_qn,
                              L.pTay, L.r_tay, L.r_gam, self._t_lo)
 
@@ -354,8 +354,8 @@ class SCvxGuidance:
         Xh = np.divide(X, dx, out=self._Xh)
         Uh = np.divide(U, du, out=self._Uh)
         write_dynamics(data, b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, ws.A, ws.Bm, ws.Bp, ws.S, ws.z, dx, du, ds)
-        c_ = pr.consts
-        thrust_lower_bounds(X, pr.params, c_.t_min_hat, c_.t_vac_min_hat, du, self._t_lo)
+        pc = pr.consts
+        thrust_lower_bounds(X, pr.params, pc.t_min_hat, pc.t_vac_min_hat, du, self._t_lo)
         write_linearisations(data, b, Xh, Uh, L.qn_nodes, L.pQN, L.r_qn, L.pTay, L.r_tay, L.r_gam, self._t_lo)
         # boundary conditions
         init_states = L.init_states
