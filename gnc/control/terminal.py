@@ -46,12 +46,13 @@ from numba import njit
 from gnc.control.reference import MODE_THRUST
 
 __all__ = ["terminal_demand", "required_deceleration", "terminal_params", "divert_time", "rest_to_rest_time",
-           "off_pad_site", "NTP", "PHASE_COAST", "PHASE_BURN", "PHASE_FINAL"]
+           "off_pad_site", "NTP", "PHASE_COAST", "PHASE_BURN", "PHASE_FINAL", "TILT_AT_PAD_RAD"]
 
 # parameter vector
 (TP_HF, TP_VTD, TP_TGO_MIN, TP_G0, TP_RE, TP_TILT, TP_TMIN, TP_TMAX, TP_KV, TP_HFINAL, TP_HUP,
  TP_FRACTION, TP_COAST_T, TP_VFINAL, TP_ALAT, TP_LATFRAC, TP_LEAD, TP_VHMAX, TP_KVH, TP_KP_F, NTP) = range(21)
 PHASE_COAST, PHASE_BURN, PHASE_FINAL = 0, 1, 2
+TILT_AT_PAD_RAD = 0.07   # the tilt cone narrows to this (4 deg) at the pad
 
 # demand-vector slots of gnc.control.controller (duplicated here to keep the import graph acyclic)
 _DM_TI, _DM_DFB, _DM_WREF, _DM_MODE, _DM_BLEND, _DM_TBFF = 0, 3, 6, 9, 10, 11
@@ -215,9 +216,9 @@ def terminal_demand(sens, tp, ignited, hover_ok, dm):
         vh = math.sqrt(vy * vy + vz * vz)
         # hover only while the descent would reach the ground sliding faster than the threshold: over the
         # time left at touchdown speed, t = h / v_td, the damping below slows the slide to vh exp(-k t), but
-        # never faster than the 4-degree cone at the pad allows, vh - g tan(4 deg) t
+        # never faster than the cone at the pad allows, vh - g tan(TILT_AT_PAD_RAD) t
         t_left = max(h, 0.0) / max(vtd, 0.1)
-        vh_td = max(vh * math.exp(-tp[TP_KVH] * t_left), vh - g * 0.07 * t_left)
+        vh_td = max(vh * math.exp(-tp[TP_KVH] * t_left), vh - g * math.tan(TILT_AT_PAD_RAD) * t_left)
         if hover_ok and vh_td > tp[TP_VHMAX] and h > 0.5 * tp[TP_HF]:
             v_cmd = 0.0                        # hover until the horizontal speed is damped
             hovering = True
@@ -240,8 +241,8 @@ def terminal_demand(sens, tp, ignited, hover_ok, dm):
     ah = math.sqrt(ay * ay + az * az)
     if phase != PHASE_COAST:
         tilt = tp[TP_TILT] * min(1.0, max(h, 0.0) / tp[TP_HUP])
-        if tilt < 0.07:
-            tilt = 0.07
+        if tilt < TILT_AT_PAD_RAD:
+            tilt = TILT_AT_PAD_RAD
         tan_t = math.tan(tilt)
         if ah > ax * tan_t:
             s = ax * tan_t / ah

@@ -7,8 +7,9 @@ from hypothesis import given, settings, strategies as st
 
 from gnc.config import load_environment, load_vehicle
 from gnc.control.params import load_control
-from gnc.control.terminal import (PHASE_BURN, PHASE_COAST, PHASE_FINAL, TP_HF, TP_VTD, divert_time, off_pad_site,
-                                  required_deceleration, rest_to_rest_time, terminal_demand, terminal_params)
+from gnc.control.terminal import (PHASE_BURN, PHASE_COAST, PHASE_FINAL, TILT_AT_PAD_RAD, TP_HF, TP_VTD,
+                                  divert_time, off_pad_site, required_deceleration, rest_to_rest_time,
+                                  terminal_demand, terminal_params)
 
 VEH = load_vehicle()
 ENV = load_environment()
@@ -84,7 +85,7 @@ def test_final_descent_hovers_only_for_a_slide_the_descent_cannot_damp(vh, hover
     the ground (descend at once: each second of hover is ~40 kg), 2.5 m/s is not (hover first)."""
     dm = np.zeros(14)
     t = TP[TP_HF] / TERM.touchdown_speed_m_s
-    at_ground = max(vh * math.exp(-TERM.final_lateral_damping_per_s * t), vh - g_at(TP[TP_HF]) * 0.07 * t)
+    at_ground = max(vh * math.exp(-TERM.final_lateral_damping_per_s * t), vh - g_at(TP[TP_HF]) * math.tan(TILT_AT_PAD_RAD) * t)
     assert (at_ground > TERM.hover_lateral_speed_m_s) == hovers and vh > TERM.hover_lateral_speed_m_s
     phase, _, _, hov = terminal_demand(sens(TP[TP_HF], 0.0, 0.0, -0.5, vh, 0.0), TP, True, True, dm)
     assert phase == PHASE_FINAL and hov == hovers and dm[1] < 0     # braking the slide either way
