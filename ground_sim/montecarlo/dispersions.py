@@ -22,7 +22,11 @@ Seeding (bitwise reproducible, independent of worker order and count): run ``i``
 draws parameter ``name`` from ``default_rng(SeedSequence(S, spawn_key=(i, crc32(name))))`` -- a keyed child of
 ``SeedSequence(S).spawn(...)[i]`` (which is ``SeedSequence(S, spawn_key=(i,))``).  Adding, removing or
 re-ordering parameters therefore never changes the draws of the others.  The run's wind-turbulence seed and
-sensor-noise seed are derived the same way (keys ``"wind_seed"``, ``"sensor_seed"``).
+sensor-noise and ignition-failure seeds are derived the same way (keys ``"wind_seed"``, ``"sensor_seed"``,
+``"engine_seed"``).  Applying a run's draws to the plant: :mod:`ground_sim.montecarlo.perturb`.
+
+Named sets: ``load_campaign_file("envelope")`` reads ``ground_sim/data/dispersions_envelope.toml`` (any bare
+name ``NAME`` without a file of that name: ``dispersions_NAME.toml``); the default is ``default``.
 """
 from __future__ import annotations
 
@@ -38,10 +42,13 @@ from typing import Any, Mapping
 import numpy as np
 
 from gnc.config import ConfigError, data_path, read_toml
-from gnc.frames import quat_mul
+from ground_sim.montecarlo.perturb import apply_dispersions
+
+apply = apply_dispersions     # the documented name of this module's API (see perturb.py)
 
 __all__ = ["Parameter", "PARAMETERS", "Distribution", "DispersionSpec", "RunInputs", "Criteria", "CampaignFile",
            "load_campaign_file", "parse_campaign_table", "draw_run_inputs", "apply", "default_dispersions_path",
+           "dispersions_path",
            "DISTRIBUTIONS"]
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal", "fixed")
@@ -65,6 +72,13 @@ PARAMETERS: tuple[Parameter, ...] = (
     Parameter("initial_attitude_rad", 3, "offset", "rad",
               doc="small rotation vector in B: q_BI <- q_BI (x) dq(e)"),
     Parameter("initial_rate_rad_s", 3, "offset", "rad/s", doc="added to the initial omega_B"),
+    Parameter("initial_downrange_m", 1, "offset", "m",
+              doc="moves the initial position horizontally away from the pad (along its horizontal bearing)"),
+    Parameter("initial_crossrange_m", 1, "offset", "m",
+              doc="moves the initial position horizontally across the bearing (x_I x the downrange direction)"),
+    Parameter("initial_speed_scale", 1, "scale", "-", low=0.0, doc="multiplies the initial |v_I| (direction kept)"),
+    Parameter("initial_flight_path_angle_rad", 1, "offset", "rad",
+              doc="turns the initial v_I in its vertical plane (+: upwards), |v_I| kept"),
     Parameter("wet_mass_kg", 1, "offset", "kg",
               doc="loaded propellant: added to the vehicle wet mass and to the initial mass"),
     Parameter("isp_scale", 1, "scale", "-", low=1e-6, doc="multiplies plant.truth.isp_scale"),
@@ -98,6 +112,8 @@ PARAMETERS: tuple[Parameter, ...] = (
               doc="multiplies the TVC natural frequency (lag ~ 1/wn)"),
     Parameter("fin_lag_scale", 1, "scale", "-", low=1e-6, doc="multiplies the fin actuator time constant"),
     Parameter("throttle_lag_scale", 1, "scale", "-", low=1e-6, doc="multiplies the throttle time constant"),
+    Parameter("ignition_failure_probability", 1, "value", "-", low=0.0,
+              doc="replaces plant.engine.ignition_failure_probability (per relight attempt, <= 1)"),
 )
 _BY_NAME = {p.name: p for p in PARAMETERS}
 
@@ -262,6 +278,26 @@ def default_dispersions_path() -> Path:
     return data_path("dispersions_default.toml", "ground_sim")
 
 
+def dispersions_path(name_or_file: str | Path) -> Path:
+    """A file path as given, or for a bare set name (``default``, ``envelope``) with no such file the shipped
+    ``ground_sim/data/dispersions_<name>.toml``.
+
+    Parameters
+    ----------
+    name_or_file : str or Path
+        A TOML path or a set name.
+
+    Returns
+    -------
+    Path
+        The file to read (existence is checked by the reader, which names it).
+    """
+    p = Path(name_or_file)
+    if p.exists() or p.suffix or len(p.parts) > 1:
+        return p
+    return data_path(f"dispersions_{p.name}.toml", "ground_sim")
+
+
 def parse_campaign_table(raw: Mapping, where: str = "") -> CampaignFile:
     from gnc.config import build
     pre = f"{where}: " if where else ""
@@ -291,8 +327,9 @@ def parse_campaign_table(raw: Mapping, where: str = "") -> CampaignFile:
 
 
 def load_campaign_file(path: str | Path | None = None) -> CampaignFile:
-    """Read a dispersions/campaign TOML (default: ``ground_sim/data/dispersions_default.toml``)."""
-    path = Path(path) if path else default_dispersions_path()
+    """Read a dispersions/campaign TOML (default: ``ground_sim/data/dispersions_default.toml``), given as a
+    path or a set name (:func:`dispersions_path`)."""
+    path = dispersions_path(path) if path else default_dispersions_path()
     return parse_campaign_table(read_toml(path), str(path))
 
 
@@ -314,6 +351,7 @@ class RunInputs:
     values: Mapping[str, tuple[float, ...]]    # drawn values of the dispersed parameters
     wind_seed: int
     sensor_seed: int
+    engine_seed: int = 0                       # the ignition-failure draws (plant.engine.seed)
 
     def flat(self) -> dict:
         """``{"in.<name>[.k]": value}`` in :data:`PARAMETERS` order, plus the two seeds."""
@@ -328,11 +366,12 @@ class RunInputs:
                         out[f"in.{p.name}.{k}"] = x
         out["in.wind_seed"] = self.wind_seed
         out["in.sensor_seed"] = self.sensor_seed
+        out["in.engine_seed"] = self.engine_seed
         return out
 
     def apply(self, cfg, vehicle, initial):
         """``(PlantConfig, Vehicle, InitialState)`` with this run's dispersions and seeds (see :func:`apply`)."""
-        return apply(self, cfg, vehicle, initial)
+        return apply_dispersions(self, cfg, vehicle, initial)
 
 
 def draw_run_inputs(spec: DispersionSpec, seed: int, index: int, case: str | None = None) -> RunInputs:
@@ -343,113 +382,7 @@ def draw_run_inputs(spec: DispersionSpec, seed: int, index: int, case: str | Non
     values = {d.name: d.draw(np.random.default_rng(_stream(seed, index, d.name))) for d in spec.distributions}
     wind = int(_stream(seed, index, "wind_seed").generate_state(1)[0])
     sens = int(_stream(seed, index, "sensor_seed").generate_state(1)[0])
-    return RunInputs(index, seed, case, values, wind, sens)
+    eng = int(_stream(seed, index, "engine_seed").generate_state(1)[0])
+    return RunInputs(index, seed, case, values, wind, sens, eng)
 
 
-# ---------------------------------------------------------------------------------------------- applying
-def apply(inputs: RunInputs, cfg, vehicle, initial):
-    """Disperse the nominal truth: returns new ``(PlantConfig, Vehicle, InitialState)``.
-
-    ``cfg`` is a :class:`ground_sim.plant.config.PlantConfig`, ``vehicle`` a :class:`gnc.config.Vehicle` (the
-    truth vehicle only -- the on-board model keeps the nominal one), ``initial`` a
-    :class:`ground_sim.plant.config.InitialState`.  The wind and sensor seeds of the run are always set.  A
-    dispersed value that makes a section invalid raises :class:`ConfigError` naming the field.
-    """
-    from ground_sim.plant.config import InitialState
-    v = {k: np.asarray(x, float) for k, x in inputs.values.items()}
-    rep = dataclasses.replace
-
-    def s1(name, default):
-        return float(v[name][0]) if name in v else default
-
-    # --- initial state
-    r = np.asarray(initial.r_I_m) + v.get("initial_position_m", 0.0)
-    vel = np.asarray(initial.v_I_m_s) + v.get("initial_velocity_m_s", 0.0)
-    w = np.asarray(initial.omega_B_rad_s) + v.get("initial_rate_rad_s", 0.0)
-    q = np.asarray(initial.q_BI, float)
-    if "initial_attitude_rad" in v:
-        e = v["initial_attitude_rad"]
-        ang = float(np.linalg.norm(e))
-        if ang > 0:
-            dq = np.concatenate([math.sin(0.5 * ang) * e / ang, [math.cos(0.5 * ang)]])
-            q = quat_mul(q, dq)
-            q = q / np.linalg.norm(q)
-    dm = s1("wet_mass_kg", 0.0)
-    m0 = initial.mass_kg + dm
-    try:
-        new_initial = InitialState(m0, tuple(r), tuple(vel), tuple(q), tuple(w))
-        new_initial.validate()
-    except ConfigError as exc:
-        raise ConfigError(f"dispersed initial state: {exc}") from None
-
-    # --- vehicle mass properties
-    mp = vehicle.mass
-    ja, jn = (v["inertia_scale"] if "inertia_scale" in v else (1.0, 1.0))
-    dcg = s1("cg_shift_m", 0.0)
-    mp = rep(mp, wet_mass_kg=mp.wet_mass_kg + dm, x_cg_wet_m=mp.x_cg_wet_m + dcg, x_cg_dry_m=mp.x_cg_dry_m + dcg,
-             j_axial_wet_kg_m2=mp.j_axial_wet_kg_m2 * ja, j_axial_dry_kg_m2=mp.j_axial_dry_kg_m2 * ja,
-             j_normal_wet_kg_m2=mp.j_normal_wet_kg_m2 * jn, j_normal_dry_kg_m2=mp.j_normal_dry_kg_m2 * jn)
-    try:
-        mp.validate()
-        new_vehicle = rep(vehicle, mass=mp)
-        new_vehicle.validate()
-    except ConfigError as exc:
-        raise ConfigError(f"dispersed vehicle.mass: {exc}") from None
-
-    # --- truth scales
-    tr = cfg.truth
-    tr = rep(tr, isp_scale=tr.isp_scale * s1("isp_scale", 1.0), thrust_scale=tr.thrust_scale * s1("thrust_scale", 1.0),
-             c_d_scale=tr.c_d_scale * s1("c_d_scale", 1.0), c_l_scale=tr.c_l_scale * s1("c_l_scale", 1.0),
-             x_cp_shift_m=tr.x_cp_shift_m + s1("x_cp_shift_m", 0.0),
-             fin_cn_scale=tr.fin_cn_scale * s1("fin_cn_scale", 1.0), rho_scale=tr.rho_scale * s1("rho_scale", 1.0))
-
-    # --- wind
-    wind = cfg.wind
-    st = wind.steady
-    if st is not None and ("wind_steady_scale" in v or "wind_heading_rad" in v):
-        k = s1("wind_steady_scale", 1.0)
-        h = s1("wind_heading_rad", 0.0)
-        c, s = math.cos(h), math.sin(h)
-        wy, wz = np.asarray(st.wind_y_m_s), np.asarray(st.wind_z_m_s)
-        st = rep(st, wind_y_m_s=tuple(float(x) for x in k * (c * wy - s * wz)),
-                 wind_z_m_s=tuple(float(x) for x in k * (s * wy + c * wz)))
-    gusts = wind.gusts
-    if gusts and ("gust_amplitude_scale" in v or "gust_time_shift_s" in v):
-        ka, dt = s1("gust_amplitude_scale", 1.0), s1("gust_time_shift_s", 0.0)
-        gusts = tuple(rep(g, t_start_s=g.t_start_s + dt, amplitude_I_m_s=tuple(ka * a for a in g.amplitude_I_m_s))
-                      for g in gusts)
-    dry = wind.dryden
-    if dry is not None and "dryden_intensity_scale" in v:
-        k = s1("dryden_intensity_scale", 1.0)
-        kw = {}
-        for sev in ("light", "moderate", "severe"):
-            kw[f"w20_{sev}_m_s"] = getattr(dry, f"w20_{sev}_m_s") * k
-            kw[f"sigma_{sev}_m_s"] = tuple(x * k for x in getattr(dry, f"sigma_{sev}_m_s"))
-        dry = rep(dry, **kw)
-    wind = rep(wind, steady=st, gusts=gusts, dryden=dry, seed=inputs.wind_seed)
-
-    # --- sensors
-    se = cfg.sensors
-
-    def add3(base, name):
-        return tuple(float(x) for x in np.asarray(base) + v.get(name, 0.0))
-
-    se = rep(se, seed=inputs.sensor_seed,
-             sigma_r_m=s1("sensor_sigma_r_m", se.sigma_r_m), sigma_v_m_s=s1("sensor_sigma_v_m_s", se.sigma_v_m_s),
-             sigma_att_rad=s1("sensor_sigma_att_rad", se.sigma_att_rad),
-             sigma_omega_rad_s=s1("sensor_sigma_omega_rad_s", se.sigma_omega_rad_s),
-             sigma_m_kg=s1("sensor_sigma_m_kg", se.sigma_m_kg),
-             bias_r_I_m=add3(se.bias_r_I_m, "sensor_bias_r_m"), bias_v_I_m_s=add3(se.bias_v_I_m_s, "sensor_bias_v_m_s"),
-             bias_omega_B_rad_s=add3(se.bias_omega_B_rad_s, "sensor_bias_omega_rad_s"),
-             bias_m_kg=se.bias_m_kg + s1("sensor_bias_m_kg", 0.0))
-
-    # --- actuators
-    act = cfg.actuators
-    act = rep(act, tvc=rep(act.tvc, wn_rad_s=act.tvc.wn_rad_s * s1("tvc_bandwidth_scale", 1.0)),
-              fins=rep(act.fins, tau_s=act.fins.tau_s * s1("fin_lag_scale", 1.0)),
-              throttle=rep(act.throttle, tau_s=act.throttle.tau_s * s1("throttle_lag_scale", 1.0)))
-    try:
-        new_cfg = cfg.with_(truth=tr, wind=wind, sensors=se, actuators=act)
-    except ConfigError as exc:
-        raise ConfigError(f"dispersed {exc}") from None
-    return new_cfg, new_vehicle, new_initial

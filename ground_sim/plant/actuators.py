@@ -11,7 +11,11 @@ out-of-range demand; nothing out of range is passed through).  The actuators adv
 * Fins, each: ``d' = (u - d) / tau`` discretised exactly (``d+ = u + (d - u) exp(-dt/tau)``), the step is
   rate-limited to ``rate_max dt`` and the position clipped to ``+-limit``.
 * Throttle: delivered vacuum thrust ``T+ = u + (T - u) exp(-dt/tau)``; the demand ``u`` is 0 (engine off) or in
-  ``[T_vac_min, T_vac_max]``; after an off demand the tail-off is cut to 0 below ``shutdown_cutoff_n``.
+  ``[T_vac_min, T_vac_max]``.  Engine transients (``plant.engine``): after an ignition
+  (:mod:`ground_sim.plant.ignition` sets the phase ``ENG_STARTING``) the rise uses ``startup_tau_s`` until the
+  thrust first reaches 95 % of the demand, then the throttle lag; after an off demand the thrust decays with
+  ``shutdown_tau_s`` and is cut to 0 below ``shutdown_cutoff_n``.  The mass flow follows the delivered thrust
+  (:mod:`ground_sim.plant.engine`), so both transients burn propellant consistently.
 
 Hence ``|position| <= limit`` and ``|position step| <= rate_max dt`` hold after every fine step, exactly.
 """
@@ -113,10 +117,19 @@ def actuator_step(act, cmd, p, dt, act_new, metrics):
         n_rate_fin |= lim_r
         n_stop_fin |= stop
     u = cmd[L.C_TVAC]
-    t_new = u + (act[L.A_TVAC] - u) * p[L.P_THR_DECAY]
-    if u <= 0.0 and t_new < p[L.P_THR_CUTOFF]:
-        t_new = 0.0
+    phase = act[L.A_ENG]
+    if u > 0.0:
+        starting = phase == L.ENG_STARTING
+        t_new = u + (act[L.A_TVAC] - u) * (p[L.P_ENG_START_DECAY] if starting else p[L.P_THR_DECAY])
+        if starting and t_new >= 0.95 * u:
+            phase = L.ENG_RUNNING
+    else:
+        t_new = act[L.A_TVAC] * p[L.P_ENG_SHUT_DECAY]
+        if t_new < p[L.P_THR_CUTOFF]:
+            t_new = 0.0
+        phase = L.ENG_RUNNING
     act_new[L.A_TVAC] = t_new
+    act_new[L.A_ENG] = phase
     if n_rate_tvc:
         metrics[L.M_N_RATE_TVC] += 1.0
     if n_stop_tvc:

@@ -18,7 +18,7 @@ import numpy as np
 from gnc.config import ConfigError, Environment, build, data_path, load_table
 
 __all__ = [
-    "Integrator", "Truth", "BodyAero", "Fins", "Tvc", "FinActuators", "Throttle", "Actuators",
+    "Integrator", "Truth", "BodyAero", "Fins", "Tvc", "FinActuators", "Throttle", "Actuators", "Engine",
     "SteadyWind", "Dryden", "Gust", "Wind", "Sensors", "LossOfControl", "PlantConfig",
     "InitialState", "PlantEnvironment", "load_plant_config", "AERO_MODELS", "WIND_COMPONENTS",
     "DRYDEN_SEVERITIES", "GRAVITY_MODELS",
@@ -168,6 +168,31 @@ class Throttle:
 
 
 @dataclass(frozen=True)
+class Engine:
+    """The engine's switching limits and transients (:mod:`ground_sim.plant.ignition`, :mod:`.actuators`).
+
+    ``ignitions_max`` counts every ignition attempt of the flight, the lit start included (a run whose first
+    command is lit starts with one ignition used: the re-entry burn was lit before the simulation starts).
+    """
+    ignitions_max: int = 3                # ignition attempts in all, the lit start included
+    min_burn_s: float = 2.0               # a shutdown earlier than this after an ignition is refused
+    min_coast_s: float = 2.0              # a relight earlier than this after a shutdown (or a failed start)
+    startup_tau_s: float = 0.3            # first-order thrust rise after an ignition, until 95 % of the demand
+    shutdown_tau_s: float = 0.15          # first-order thrust decay after a shutdown (cut at the cut-off)
+    ignition_failure_probability: float = 0.0   # per relight attempt (the lit start never fails)
+    seed: int = 3                         # of the ignition-failure draws
+
+    def validate(self):
+        _require(self.ignitions_max >= 1, f"ignitions_max: must be >= 1, got {self.ignitions_max}")
+        _require(self.min_burn_s >= 0, "min_burn_s: must be >= 0")
+        _require(self.min_coast_s >= 0, "min_coast_s: must be >= 0")
+        _require(self.startup_tau_s > 0, "startup_tau_s: must be > 0")
+        _require(self.shutdown_tau_s > 0, "shutdown_tau_s: must be > 0")
+        _require(0 <= self.ignition_failure_probability <= 1, "ignition_failure_probability: must be in [0, 1]")
+        _require(self.seed >= 0, "seed: must be >= 0")
+
+
+@dataclass(frozen=True)
 class Actuators:
     tvc: Tvc
     fins: FinActuators
@@ -299,6 +324,7 @@ class PlantConfig:
     wind: Wind
     sensors: Sensors
     loss_of_control: LossOfControl
+    engine: Engine = field(default_factory=Engine)
 
     def with_(self, **sections) -> "PlantConfig":
         """Copy with whole sections or ``section__field`` values replaced (validated again)."""

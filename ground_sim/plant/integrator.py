@@ -238,6 +238,7 @@ def propagate(x, act, cmd, turb, p, t_alpha, t_mach, t_cd, t_cl, t_xcp, fin_mach
                     x[j] = xn[j]
             for j in range(L.NA):
                 act[j] = act[j] + frac * (act_new[j] - act[j])
+            act[L.A_ENG] = act_new[L.A_ENG]          # a phase flag, not interpolated
             event = ev
             status[L.S_T_EVENT] = t + frac * dt
             steps += 1

@@ -2,7 +2,7 @@
 
 * ``x``  (``NX``) truth state of Eq. 1: ``[m, r_I(3), v_I(3), q_BI(4), omega_B(3)]``
 * ``act`` (``NA``) actuator states: gimbal y angle & rate, gimbal z angle & rate, fins 1..4, delivered vacuum
-  thrust (before the truth thrust scale)
+  thrust (before the truth thrust scale), engine transient phase
 * ``cmd`` (``NC``) the clipped actuator demand of the current tick: ``[T_vac, gimbal_y, gimbal_z, fin1..4]``
 * ``turb`` (``ND``) Dryden filter states (``u``: 1, ``v``: 2, ``w``: 2) and the held turbulence velocity in I
 * ``p`` (``NP``) every scalar parameter, packed by :func:`ground_sim.plant.params.pack_params`
@@ -25,7 +25,11 @@ A_BZ = 2
 A_BZ_DOT = 3
 A_FIN = 4        # fins 1..4: 4..7 (rad)
 A_TVAC = 8       # delivered vacuum thrust state (N)
-NA = 9
+A_ENG = 9        # engine transient phase: ENG_RUNNING (throttle lag) | ENG_STARTING (start-up transient)
+NA = 10
+
+ENG_RUNNING = 0.0
+ENG_STARTING = 1.0
 
 # ---------------------------------------------------------------------------------------------- command
 C_TVAC = 0
@@ -63,6 +67,8 @@ _P_NAMES = (
     "TVC_PHI00", "TVC_PHI01", "TVC_PHI10", "TVC_PHI11", "TVC_GAM0", "TVC_GAM1", "TVC_LIM", "TVC_RATE",
     # fins actuators and throttle
     "FIN_DECAY", "FIN_LIM", "FIN_RATE", "THR_DECAY", "THR_MIN", "THR_MAX", "THR_CUTOFF",
+    # engine transients: start-up and shut-down decay factors per fine step
+    "ENG_START_DECAY", "ENG_SHUT_DECAY",
     # wind
     "W_STEADY", "W_DRYDEN", "W_GUSTS", "DRY_W20", "DRY_LHIGH", "DRY_VMIN",
     # loss of control

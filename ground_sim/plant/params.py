@@ -108,6 +108,8 @@ def pack_params(vehicle: Vehicle, cfg: PlantConfig) -> np.ndarray:
     put("THR_MIN", th.thrust_vac_min_n)
     put("THR_MAX", th.thrust_vac_max_n)
     put("THR_CUTOFF", th.shutdown_cutoff_n)
+    put("ENG_START_DECAY", math.exp(-dt / cfg.engine.startup_tau_s))
+    put("ENG_SHUT_DECAY", math.exp(-dt / cfg.engine.shutdown_tau_s))
     comps = cfg.wind.components
     put("W_STEADY", "steady" in comps)
     put("W_DRYDEN", "dryden" in comps)

@@ -8,7 +8,9 @@ Command semantics (see :mod:`gnc.interfaces` for the signs)
 -----------------------------------------------------------
 * ``thrust_n`` is the **vacuum** thrust demand.  ``0`` = engine off (first-order tail-off, cut below
   ``shutdown_cutoff_n``); a positive demand is clipped to ``[thrust_vac_min_n, thrust_vac_max_n]``; a negative
-  demand is clipped to 0 (off).  The engine delivers ``T_vac - A_e P_amb`` net.
+  demand is clipped to 0 (off).  The engine delivers ``T_vac - A_e P_amb`` net.  Switching the engine on or
+  off is then judged by :class:`ground_sim.plant.ignition.EngineSwitch` (ignition budget, minimum burn and
+  coast, ignition failures; a demand it cannot honour is refused and counted, ``summary()["engine"]``).
 * gimbal angles are clipped to ``+-actuators.tvc.limit_deg`` per axis, fins to ``+-actuators.fins.limit_deg``.
 * every clipped channel is counted once per demand (``Plant.clip_counts``); nothing out of range reaches the
   actuator models.  Non-finite demands cannot exist (:class:`gnc.interfaces.ActuatorCommand` rejects them).
@@ -27,6 +29,7 @@ from gnc.interfaces import ActuatorCommand, InterfaceError, SensorData
 from ground_sim.plant import layout as L
 from ground_sim.plant.config import InitialState, PlantConfig, load_plant_config
 from ground_sim.plant.events import Event, metrics_summary
+from ground_sim.plant.ignition import EngineSwitch
 from ground_sim.plant.integrator import propagate, rhs
 from ground_sim.plant.params import build_tables, pack_params
 from ground_sim.plant.sensors import SensorModel
@@ -121,11 +124,16 @@ class Plant:
         self.reason = Event.RUNNING.reason(0.0)
         self.clip_counts = {"thrust": 0, "gimbal_y": 0, "gimbal_z": 0, "fins": 0}
         self.last_command: ActuatorCommand | None = None
+        self.engine = EngineSwitch(cfg.engine, cfg.actuators.throttle.thrust_vac_min_n)
         if initial_actuators is not None:
+            self.engine.start(lit=initial_actuators.thrust_n > 0.0)
             self._load_command(initial_actuators, count=False)
             self._act[L.A_BY], self._act[L.A_BZ] = self._cmd[L.C_BY], self._cmd[L.C_BZ]
             self._act[L.A_FIN:L.A_FIN + 4] = self._cmd[L.C_FIN:L.C_FIN + 4]
             self._act[L.A_TVAC] = self._cmd[L.C_TVAC]
+            self._act[L.A_ENG] = L.ENG_RUNNING
+        else:
+            self.engine.start(lit=False)
 
     # ------------------------------------------------------------------------------------------ commands
     def _load_command(self, cmd: ActuatorCommand, count: bool = True) -> None:
@@ -145,6 +153,7 @@ class Plant:
                 cc["thrust"] += 1
                 t = a.throttle.thrust_vac_max_n
         self._cmd[L.C_TVAC] = t
+        self._switch_engine()
         g_lim = math.radians(a.tvc.limit_deg)
         for idx, name, val in ((L.C_BY, "gimbal_y", cmd.gimbal_y_rad), (L.C_BZ, "gimbal_z", cmd.gimbal_z_rad)):
             if abs(val) > g_lim:
@@ -158,6 +167,15 @@ class Plant:
                 val = math.copysign(f_lim, val)
             self._cmd[L.C_FIN + k] = val
         self.last_command = cmd
+
+    def _switch_engine(self) -> None:
+        """The engine's answer to the clipped demand in ``_cmd`` (:class:`EngineSwitch`): refused switches
+        replaced by what the engine flies, an ignition starting the start-up transient."""
+        want = self._demand_n = self._cmd[L.C_TVAC] if self._cmd[L.C_TVAC] > 0.0 else 0.0
+        t, ignited = self.engine.command(self._t, want)
+        self._cmd[L.C_TVAC] = t
+        if ignited:
+            self._act[L.A_ENG] = L.ENG_STARTING
 
     # ------------------------------------------------------------------------------------------ stepping
     @property
@@ -213,7 +231,13 @@ class Plant:
             self._noise = np.zeros((_CHUNK, L.N_NOISE))
         while not self.done and self._k < k_end:
             n = int(min(k_end - self._k, _CHUNK))
+            t_ready = self.engine.pending_until()
+            if self._t < t_ready < math.inf:      # a refused switch: judge the held demand again then
+                n = int(min(n, max(1, math.ceil((t_ready - self._t) / self.dt_s - 1e-9))))
             self._advance(n)
+            if math.isfinite(t_ready) and self._t >= t_ready - 1e-9:
+                self._cmd[L.C_TVAC] = self._demand_n
+                self._switch_engine()
         return self._sensors.measure(self._t, self._x)
 
     # ------------------------------------------------------------------------------------------ read-outs
@@ -262,4 +286,5 @@ class Plant:
         s = metrics_summary(self._x, self._metrics, self._t, self.initial.mass_kg, self.vehicle.mass.dry_mass_kg,
                             self.event, self.reason, self.clip_counts)
         s["sensor_dropouts"] = self._sensors.dropouts
+        s["engine"] = self.engine.summary()
         return s

@@ -104,7 +104,8 @@ def test_throttle_lag_and_shutdown():
 
 
 def test_plant_clips_and_counts_out_of_range_commands():
-    pl = Plant(state(m=12000.0), make_cfg(gravity="none"), VEH)
+    # switching limits off: this test is about clipping (the engine's refusals: tests/unit/ground_sim/test_engine.py)
+    pl = Plant(state(m=12000.0), make_cfg(gravity="none", engine__min_burn_s=0.0, engine__min_coast_s=0.0), VEH)
     th = pl.config.actuators.throttle
     pl.step(ActuatorCommand(0.0, 5e6, gimbal_y_rad=0.5, gimbal_z_rad=-0.5, fin_rad=(1.0, -1.0, 0.1, 0.0)))
     assert pl.clip_counts == {"thrust": 1, "gimbal_y": 1, "gimbal_z": 1, "fins": 2}
@@ -125,13 +126,24 @@ def test_plant_clips_and_counts_out_of_range_commands():
 
 
 def test_commanded_thrust_reaches_the_vehicle_through_the_lag():
-    # engine starts from off: the delivered thrust follows the lag, so the velocity gain is the integral
+    # engine starts from off: the delivered thrust follows the start transient (startup_tau_s up to 95 % of the
+    # demand, t1 = tau_s ln 20), then the throttle lag, so the velocity gain is the integral of both
     cfg = make_cfg(gravity="none")
     pl = Plant(state(m=12000.0), cfg, VEH)
     t_c = 300e3
     pl.run(ActuatorCommand(0.0, t_c), 1.0)
-    tau = cfg.actuators.throttle.tau_s
-    impulse = t_c * (1.0 - tau * (1 - math.exp(-1.0 / tau)))
+    dt = cfg.integrator.dt_s
+    d_thr, d_start = math.exp(-dt / cfg.actuators.throttle.tau_s), math.exp(-dt / cfg.engine.startup_tau_s)
+    T, starting, seq = 0.0, True, [0.0]
+    for _ in range(int(round(1.0 / dt))):       # the fine-step recurrence; RK4 sees it linear in each step
+        T = t_c + (T - t_c) * (d_start if starting else d_thr)
+        starting = starting and T < 0.95 * t_c
+        seq.append(T)
+    impulse = float(np.trapezoid(seq, dx=dt))
+    t1 = cfg.engine.startup_tau_s * math.log(20.0)     # continuous start transient: the same within one step
+    assert impulse == pytest.approx(t_c * (t1 - 0.95 * cfg.engine.startup_tau_s) + t_c * (
+        (1.0 - t1) - 0.05 * cfg.actuators.throttle.tau_s * (1 - math.exp(-(1.0 - t1) / cfg.actuators.throttle.tau_s))),
+        abs=t_c * dt)
     m1 = pl.state[L.X_M]
     assert 12000.0 - m1 == pytest.approx(impulse / (VEH.engine.isp_s * 9.80665), rel=1e-6)
     assert pl.state[L.X_V] == pytest.approx(VEH.engine.isp_s * 9.80665 * math.log(12000.0 / m1), rel=1e-6)

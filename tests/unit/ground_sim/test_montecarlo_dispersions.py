@@ -170,8 +170,8 @@ def test_apply_nothing_changes_only_the_seeds():
     cfg, veh, ini = _nominal()
     c2, v2, i2 = _inputs().apply(cfg, veh, ini)
     assert v2 == veh and i2 == ini
-    assert c2.wind.seed == 11 and c2.sensors.seed == 22
-    assert c2.with_(wind__seed=cfg.wind.seed, sensors__seed=cfg.sensors.seed) == cfg
+    assert c2.wind.seed == 11 and c2.sensors.seed == 22 and c2.engine.seed == 0
+    assert c2.with_(wind__seed=cfg.wind.seed, sensors__seed=cfg.sensors.seed, engine__seed=cfg.engine.seed) == cfg
 
 
 def test_apply_maps_each_parameter_to_its_target():
@@ -185,12 +185,16 @@ def test_apply_maps_each_parameter_to_its_target():
                   sensor_sigma_r_m=0.7, sensor_sigma_v_m_s=0.07, sensor_sigma_att_rad=0.001,
                   sensor_sigma_omega_rad_s=0.0002, sensor_sigma_m_kg=4.0, sensor_bias_r_m=[1.0, -1.0, 0.5],
                   sensor_bias_v_m_s=[0.1, 0.0, -0.1], sensor_bias_omega_rad_s=[1e-4, 0.0, 0.0], sensor_bias_m_kg=30.0,
-                  tvc_bandwidth_scale=0.8, fin_lag_scale=1.3, throttle_lag_scale=1.2)
+                  tvc_bandwidth_scale=0.8, fin_lag_scale=1.3, throttle_lag_scale=1.2,
+                  initial_downrange_m=0.0, initial_crossrange_m=0.0, initial_speed_scale=1.0,
+                  initial_flight_path_angle_rad=0.0, ignition_failure_probability=0.25)
     assert set(inp.values) == {p.name for p in D.PARAMETERS}
     c, v, i = inp.apply(cfg, veh, ini)
-    # initial state
+    # initial state (the pad-relative ones: test_apply_pad_relative_initial_state)
     assert np.allclose(i.r_I_m, np.add(ini.r_I_m, [1.0, 2.0, 3.0]))
     assert np.allclose(i.v_I_m_s, np.add(ini.v_I_m_s, [-1.0, 0.5, 2.0]))
+    # engine: the run's failure probability and seed
+    assert c.engine.ignition_failure_probability == 0.25 and c.engine.seed == inp.engine_seed
     assert np.allclose(i.omega_B_rad_s, np.add(ini.omega_B_rad_s, [0.001, 0.002, -0.003]))
     # attitude error: q0^-1 q = rotation by |e| about e (body frame)
     q0, q = np.array(ini.q_BI), np.array(i.q_BI)
@@ -236,6 +240,48 @@ def test_apply_maps_each_parameter_to_its_target():
     assert math.isclose(a.tvc.wn_rad_s, 0.8 * a0_.tvc.wn_rad_s)
     assert math.isclose(a.fins.tau_s, 1.3 * a0_.fins.tau_s)
     assert math.isclose(a.throttle.tau_s, 1.2 * a0_.throttle.tau_s)
+
+
+def test_apply_pad_relative_initial_state():
+    cfg, veh, ini = _nominal()
+    r0, v0 = np.array(ini.r_I_m), np.array(ini.v_I_m_s)
+    d0 = math.hypot(r0[1], r0[2])
+    gamma0 = math.atan2(v0[0], math.hypot(v0[1], v0[2]))
+    _c, _v, i = _inputs(initial_downrange_m=-2000.0, initial_crossrange_m=3000.0, initial_speed_scale=0.8,
+                        initial_flight_path_angle_rad=0.1).apply(cfg, veh, ini)
+    r, v = np.array(i.r_I_m), np.array(i.v_I_m_s)
+    assert r[0] == pytest.approx(r0[0])                                   # altitude unchanged
+    # downrange along the bearing pad -> vehicle, cross-range perpendicular (x_I x downrange): distances add
+    # as the legs of a right triangle
+    assert math.hypot(r[1], r[2]) == pytest.approx(math.hypot(d0 - 2000.0, 3000.0), rel=1e-12)
+    e_down = np.array([0.0, r0[1], r0[2]]) / d0
+    assert np.dot(r - r0, e_down) == pytest.approx(-2000.0)
+    assert np.cross(e_down, r - r0)[0] == pytest.approx(3000.0)          # +x_I: the cross-range side
+    # speed scaled, flight-path angle turned, heading kept
+    assert np.linalg.norm(v) == pytest.approx(0.8 * np.linalg.norm(v0), rel=1e-12)
+    assert math.atan2(v[0], math.hypot(v[1], v[2])) == pytest.approx(gamma0 + 0.1, abs=1e-12)
+    assert math.atan2(v[2], v[1]) == pytest.approx(math.atan2(v0[2], v0[1]), abs=1e-12)
+
+
+def test_named_sets_and_the_envelope_set():
+    env = D.load_campaign_file("envelope")
+    assert D.load_campaign_file("default").to_table() == D.load_campaign_file().to_table()
+    vals = {d.name: d for d in env.dispersions.distributions}
+    assert (vals["initial_crossrange_m"].low, vals["initial_crossrange_m"].high) == ((-3000.0,), (3000.0,))
+    for name in ("initial_downrange_m", "initial_position_m", "initial_speed_scale", "initial_flight_path_angle_rad",
+                 "wet_mass_kg"):
+        assert vals[name].dist == "uniform", name
+    # beside the default one: the same vehicle, wind, sensor and actuator dispersions
+    dflt = {d.name: d for d in D.load_campaign_file().dispersions.distributions}
+    for name in ("c_d_scale", "wind_steady_scale", "dryden_intensity_scale", "sensor_bias_r_m", "thrust_scale"):
+        assert vals[name] == dflt[name], name
+    # every draw of the envelope set builds a valid initial state, up to 2 t lighter (Table 2's 14 t: 12-14 t)
+    cfg, veh, ini = _nominal()
+    for k in range(20):
+        _c, _v, s = D.draw_run_inputs(env.dispersions, 5, k).apply(cfg, veh, ini)
+        assert ini.mass_kg - 2000.0 <= s.mass_kg <= ini.mass_kg
+    with pytest.raises(ConfigError, match="dispersions_nosuchset"):
+        D.load_campaign_file("nosuchset")
 
 
 def test_apply_rejects_unphysical_results_naming_the_field():
