@@ -1,0 +1,469 @@
+"""3-DoF lossless-convexification (LCvx) landing planner: minimum fuel and minimum landing error.
+
+Acikmese & Ploen 2007 (lossless thrust bounds, log-mass variables), Blackmore, Acikmese & Scharf 2010
+(minimum landing error: first the landing point nearest to the target, then minimum fuel to it).  One convex
+SOCP per final time (:mod:`.lcvx_socp`, Clarabel only, assembled in sparse form); the final time is found by a
+bracketed golden-section search, one Clarabel solver per structure re-used (``update``) across the search.
+
+Drag (Eq. 15), gravity (Eq. 3), the thrust floor and the back-pressure flow (Eq. 1) are *evaluated on the
+previous iterate* (:mod:`.lcvx_model`): the first SOCP sees them on the straight-line guess, then
+
+1. a search of t_f (bracket, then parabolic steps safeguarded by golden section) whose every evaluation is
+   one solve with the terms of the nearest t_f solved so far and one re-solve with its own terms;
+2. re-solves at the optimum until the terms move by less than ``tol_w`` (m/s^2) -- the fixed point.
+
+:func:`solve_lcvx` reports the number of solves and the re-integration defects of the plan through the exact
+point-mass dynamics; :func:`initial_guess_6dof` turns a plan into the 6-DoF guidance's state/control layout.
+Bad input never raises: the solution's status says ``invalid-input`` with the reason.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gnc.guidance.lcvx_model import (LcvxProblem, Reference, evaluate_reference, initial_state_vector,
+                                     point_mass_defects, straight_line_reference)
+from gnc.guidance.lcvx_socp import IZ, NV, LcvxSocp, SocpResult
+
+__all__ = ["LcvxProblem", "LcvxSolution", "solve_lcvx", "solve_at_tf", "initial_guess_6dof", "lcvx_reference",
+           "problem_from_guidance", "OBJECTIVES", "STATUSES"]
+
+OBJECTIVES = ("fuel", "landing-error")
+STATUSES = ("converged", "infeasible", "solver-failed", "invalid-input")
+GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+FIXED_POINT_MAX = 6        # re-solves at the optimum, at most
+TOL_TF = 1e-2              # relative width of the final t_f bracket (the fuel is flat there: test_lcvx_search)
+
+
+@dataclass
+class LcvxSolution:
+    """A 3-DoF plan on K nodes (SI, inertial frame) and how it was found."""
+    status: str
+    message: str
+    objective: str
+    t: np.ndarray = field(repr=False)          # (K,) s
+    r_I: np.ndarray = field(repr=False)        # (K, 3) m
+    v_I: np.ndarray = field(repr=False)        # (K, 3) m/s
+    m: np.ndarray = field(repr=False)          # (K,) kg
+    T_I: np.ndarray = field(repr=False)        # (K, 3) net thrust, inertial, N
+    Gamma: np.ndarray = field(repr=False)      # (K,) lossless slack, N (>= |T_I|)
+    t_f: float = float("nan")
+    target_m: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+    reachable: bool | None = None              # landing-error objective: the target itself is reachable
+    solve_time_s: float = 0.0                  # wall time of the whole search (all SOCPs and the bookkeeping)
+    socp_times_s: list = field(default_factory=list, repr=False)
+    n_solves: int = 0
+    drag_change_m_s2: float = float("nan")     # last fixed-point change of gravity + drag (m/s^2)
+    defects: dict = field(default_factory=dict)  # point-mass re-integration defects of the plan
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    @property
+    def landing_point_m(self) -> np.ndarray:
+        return self.r_I[-1].copy() if self.r_I.size else np.full(3, np.nan)
+
+    @property
+    def landing_error_m(self) -> float:
+        if not self.r_I.size:
+            return float("nan")
+        return float(np.linalg.norm(self.r_I[-1, 1:] - self.target_m[1:]))
+
+    @property
+    def final_mass_kg(self) -> float:
+        return float(self.m[-1]) if self.m.size else float("nan")
+
+    @property
+    def lossless_gap_n(self) -> float:
+        return float(np.max(self.Gamma - np.linalg.norm(self.T_I, axis=1))) if self.m.size else float("nan")
+
+    def summary(self) -> dict:
+        num = (lambda x: float(x) if x is not None and np.isfinite(x) else None)
+        return {"planner": "lcvx", "objective": self.objective, "status": self.status, "message": self.message,
+                "converged": self.converged, "nodes": int(self.t.size), "tof_s": num(self.t_f),
+                "final_mass_kg": num(self.final_mass_kg), "n_solves": self.n_solves,
+                "solve_time_ms": 1e3 * self.solve_time_s,
+                "socp_time_ms_median": 1e3 * float(np.median(self.socp_times_s)) if self.socp_times_s else None,
+                "landing_point_m": [num(x) for x in self.landing_point_m], "landing_error_m": num(self.landing_error_m),
+                "reachable": self.reachable, "lossless_gap_n": num(self.lossless_gap_n),
+                "drag_change_m_s2": num(self.drag_change_m_s2),
+                "defects": {k: num(v) for k, v in self.defects.items()}}
+
+
+def problem_from_guidance(problem, x0=None, K: int | None = None, aoa: bool = False) -> LcvxProblem:
+    """The 3-DoF problem of a :class:`gnc.guidance.problem.GuidanceProblem` from state ``x0``.
+
+    Parameters
+    ----------
+    problem : GuidanceProblem
+        Same vehicle limits, on-board model, boundary conditions and thrust-floor setting.
+    x0 : ndarray (14,), optional
+        6-DoF state (default the scenario's initial state).  K : nodes (default the problem's).
+    aoa : bool
+        Impose the scenario's angle-of-attack limit as a thrust cone about -v_ref where Q_ref > Q_max.  Off by
+        default: its trigger set moves with the reference and the fixed point does not settle (Table 2:
+        13 -> 20 -> 25 triggered nodes, then infeasible; measured in the commit that added it).
+
+    Returns
+    -------
+    LcvxProblem
+    """
+    if x0 is None:
+        x0 = problem.initial_state()[0]
+    r0, v0, m0 = initial_state_vector(x0)
+    v, sc, s = problem.vehicle, problem.scenario, problem.settings
+    return LcvxProblem(
+        r0_m=tuple(r0), v0_m_s=tuple(v0), m0_kg=m0, rf_m=tuple(sc.final.r_I_m), vf_m_s=tuple(sc.final.v_I_m_s),
+        m_dry_kg=v.mass.dry_mass_kg, m_wet_kg=v.mass.wet_mass_kg, thrust_max_n=v.engine.thrust_max_n,
+        thrust_min_n=v.engine.thrust_min_n,
+        thrust_vac_min_n=v.engine.thrust_vac_min_n if s.throttle_floor else 0.0,
+        tilt_max_rad=math.radians(v.limits.tilt_max_deg), final_tilt_max_rad=math.radians(v.engine.gimbal_max_deg),
+        glide_slope_rad=math.radians(sc.glide_slope_deg), c_ax=v.aero.c_ax, params=problem.params.copy(),
+        K=int(K or problem.K), tf_guess_s=sc.tof_guess_s, tf_min_s=s.sigma_min_s, tf_max_s=s.sigma_max_s,
+        q_max_pa=sc.q_max_pa if aoa else 0.0, alpha_max_rad=math.radians(sc.alpha_max_deg) if aoa else math.pi)
+
+
+LcvxProblem.from_guidance_problem = staticmethod(problem_from_guidance)
+
+
+# ---------------------------------------------------------------------------------------------- the search
+class _Planner:
+    """Solves of one problem: one SOCP (and one Clarabel solver) per structure, counted and timed."""
+
+    def __init__(self, prob: LcvxProblem):
+        self.prob = prob
+        self.socp = {False: LcvxSocp(prob, False), True: LcvxSocp(prob, True)}
+        self.times: list[float] = []
+
+    def solve(self, t_f, ref, free, objective, d_max=0.0) -> tuple[float, SocpResult]:
+        sp_ = self.socp[free]
+        sp_.set_objective(objective)
+        res = sp_.solve(t_f, ref, d_max, self.prob.rf_m[1:])
+        self.times.append(res.solve_time_s)
+        if not res.feasible:
+            return math.inf, res
+        x = res.x
+        cost = -x[(self.prob.K - 1) * NV + IZ] if objective == "fuel" else x[sp_.i_d] * sp_.sc.L
+        return float(cost), res
+
+    def trajectory(self, res: SocpResult, free: bool):
+        return self.socp[free].unpack(res.x)
+
+    def reference(self, res: SocpResult, free: bool) -> Reference:
+        r, v, m, _u, _s = self.trajectory(res, free)
+        return evaluate_reference(self.prob, r, v, m)
+
+    def search(self, ref, free, objective, d_max=0.0, t_start=None, stop_below=-math.inf, tol_rel=TOL_TF):
+        """Bracket, then golden-section search of t_f for the least cost (``inf`` where infeasible).
+
+        Each evaluation is a short fixed point: one solve with the exogenous terms of the nearest t_f solved so
+        far, one re-solve with the terms of that solution (drag depends on t_f strongly enough that a reference
+        from another t_f biases the comparison; after one re-solve the cost is within ~1e-4 of its fixed point,
+        test_lcvx_search).  Returns ``(t_best, cost_best, res_best, ref_best)``; ``res_best`` is None when no
+        t_f was feasible."""
+        p = self.prob
+        lo, hi = p.tf_min_s, p.tf_max_s
+        memo: dict[float, tuple[float, SocpResult, Reference]] = {}
+
+        def f(t):
+            t = min(max(t, lo), hi)
+            if t not in memo:
+                feas = [s for s in memo if memo[s][1].feasible]
+                r0 = memo[min(feas, key=lambda s: abs(s - t))][2] if feas else ref
+                cost, res = self.solve(t, r0, free, objective, d_max)
+                r1 = r0
+                if res.feasible:
+                    r1 = self.reference(res, free)
+                    cost2, res2 = self.solve(t, r1, free, objective, d_max)
+                    if res2.feasible:     # else keep the first solve (marginal cases near the fuel limit)
+                        cost, res = cost2, res2
+                    else:
+                        r1 = r0
+                memo[t] = (cost, res, r1)
+            return memo[t][0]
+
+        def best():
+            t = min(memo, key=lambda s: memo[s][0])
+            ok = math.isfinite(memo[t][0])
+            return t, memo[t][0], (memo[t][1] if ok else None), memo[t][2]
+
+        t0 = min(max(t_start or p.tf_guess_s, lo), hi)
+        b = t0
+        if not math.isfinite(f(b)):                 # scan outwards for a feasible start
+            for fac in (1.3, 0.75, 1.7, 0.55, 2.3, 0.4, 3.2):
+                b = min(max(t0 * fac, lo), hi)
+                if math.isfinite(f(b)):
+                    break
+            else:
+                return best()
+        if f(b) <= stop_below:
+            return best()
+        h = 0.1 * b
+        a, c = b - h, b + h
+        if f(c) < f(b):                             # expand forwards
+            while f(c) < f(b) and c < hi:
+                a, b, c = b, c, min(c + (c - a) / GOLDEN, hi)
+        elif f(a) < f(b):                           # expand backwards
+            while f(a) < f(b) and a > lo:
+                c, b, a = b, a, max(a - (c - a) / GOLDEN, lo)
+        if f(b) <= stop_below:
+            return best()
+        while c - a > tol_rel * b:                  # parabolic step through (a, b, c), golden when it fails
+            x = _parabola_vertex(a, b, c, f(a), f(b), f(c))
+            if not (a < x < c) or abs(x - b) < 0.25 * tol_rel * b:
+                x = b + (1 - GOLDEN) * (c - b) if (c - b) > (b - a) else b - (1 - GOLDEN) * (b - a)
+            if f(x) < f(b):
+                a, b, c = (b, x, c) if x > b else (a, x, b)
+            else:
+                a, c = (a, x) if x > b else (x, c)
+            if f(b) <= stop_below:
+                break
+        return best()
+
+    def fixed_point(self, t_f, ref, free, objective, d_max, iters, tol_w, first=None):
+        """Re-solve at ``t_f`` with the terms of the previous solution (``first``: the solve of ``ref`` at
+        ``t_f`` if already done) until they move by less than ``tol_w``: ``(cost, res, ref, change)``."""
+        cost, res = first if first is not None else self.solve(t_f, ref, free, objective, d_max)
+        change = math.inf
+        for _ in range(iters):
+            if res is None or not res.feasible:
+                break
+            new = self.reference(res, free)
+            change = float(np.max(np.abs(new.w - ref.w)))
+            ref = new
+            if change < tol_w:
+                break
+            cost, res = self.solve(t_f, ref, free, objective, d_max)
+        return cost, res, ref, change
+
+
+def _parabola_vertex(a, b, c, fa, fb, fc) -> float:
+    """Abscissa of the vertex of the parabola through three points (nan if not a finite minimum)."""
+    if not (math.isfinite(fa) and math.isfinite(fc)):
+        return math.nan
+    num = (b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)
+    den = (b - a) * (fb - fc) - (b - c) * (fb - fa)
+    return b - 0.5 * num / den if den > 0 else math.nan
+
+
+def _empty_solution(status, message, objective, prob: LcvxProblem | None, n=0, t0=None) -> LcvxSolution:
+    e3, e1 = np.zeros((0, 3)), np.zeros(0)
+    target = np.asarray(prob.rf_m, float) if prob is not None else np.zeros(3)
+    return LcvxSolution(status, message, objective, e1, e3, e3, e1, e3, e1, target_m=target, n_solves=n,
+                        solve_time_s=(time.perf_counter() - t0) if t0 else 0.0)
+
+
+def solve_lcvx(prob: LcvxProblem, objective: str = "fuel", K: int | None = None, tol_w: float = 1e-2) -> LcvxSolution:
+    """Plan a landing.
+
+    Parameters
+    ----------
+    prob : LcvxProblem
+        The problem (e.g. :func:`problem_from_guidance`).
+    objective : {"fuel", "landing-error"}
+        ``fuel``: minimum propellant to the target.  ``landing-error``: Blackmore et al. 2010 -- the landing
+        point nearest to the target over all t_f, then minimum propellant to it (the target when reachable).
+    K : int, optional
+        Number of nodes (default ``prob.K``).
+    tol_w : float
+        Fixed-point tolerance on the gravity + drag terms evaluated on the previous iterate (m/s^2).
+
+    Returns
+    -------
+    LcvxSolution
+        ``status`` one of :data:`STATUSES`; never raises on bad input.
+    """
+    t0 = time.perf_counter()
+    if objective not in OBJECTIVES:
+        return _empty_solution("invalid-input", f"objective: expected one of {OBJECTIVES}, got {objective!r}",
+                               str(objective), None)
+    try:
+        if K is not None:
+            prob = prob.with_(K=int(K))
+        why = prob.check()
+    except (TypeError, ValueError) as exc:
+        why = f"malformed problem: {exc}"
+    if why:
+        return _empty_solution("invalid-input", why, objective, None if not isinstance(prob, LcvxProblem) else prob)
+    pl = _Planner(prob)
+    ref = evaluate_reference(prob, *straight_line_reference(prob))
+    reachable, free, d_max, message, t_start = None, False, 0.0, "", None
+    if objective == "landing-error":
+        d_tol = max(1e-6 * pl.socp[True].sc.L, 0.05)       # the target itself counts as reached (m)
+        t_b, d_b, res_b, ref = pl.search(ref, True, "landing-error", stop_below=d_tol)
+        if res_b is None:
+            return _no_plan(pl, prob, objective, "no landing possible at any final time in "
+                            f"[{prob.tf_min_s:g}, {prob.tf_max_s:g}] s (fuel, thrust or glide slope)", t0)
+        d_fp, res_fp, ref_fp, _ = pl.fixed_point(t_b, ref, True, "landing-error", 0.0, FIXED_POINT_MAX, tol_w)
+        if res_fp is not None and res_fp.feasible:
+            d_b, ref = d_fp, ref_fp
+        if d_b > d_tol:       # the terms moved: search again from the fixed point's reference
+            t2, d2, res2, ref2 = pl.search(ref, True, "landing-error", t_start=t_b, stop_below=d_tol)
+            if res2 is not None and d2 <= d_b:
+                t_b, d_b, ref = t2, d2, ref2
+        reachable = bool(d_b <= d_tol)
+        if not reachable:
+            free, d_max = True, d_b * (1 + 1e-4) + 1e-3
+            message = f"target out of reach: nearest landing point {d_b:.1f} m from it"
+        t_start = t_b
+    t_b, cost, res_b, ref = pl.search(ref, free, "fuel", d_max, t_start=t_start)
+    if res_b is None:
+        return _no_plan(pl, prob, objective, "no feasible final time" + (f" ({message})" if message else ""), t0)
+    cost, res, ref, change = pl.fixed_point(t_b, ref, free, "fuel", d_max, FIXED_POINT_MAX, tol_w)
+    if res is None or not res.feasible:     # marginal case: the search's own plan stands
+        res, change = res_b, math.inf
+        message = (message + "; " if message else "") + f"fixed point infeasible at t_f = {t_b:.2f} s"
+    elif change >= 10 * tol_w:
+        message = (message + "; " if message else "") + f"drag fixed point not settled ({change:.2g} m/s^2)"
+    return _package(pl, prob, objective, res, free, "converged", message or "ok", reachable, change, t0)
+
+
+def solve_at_tf(prob: LcvxProblem, t_f: float, objective: str = "fuel", tol_w: float = 1e-2,
+                iters: int = FIXED_POINT_MAX) -> LcvxSolution:
+    """The SOCP at a fixed final time ``t_f``, its linearised terms iterated to a fixed point from the
+    straight-line reference (the function the t_f search minimises; tests use it as a grid oracle).
+
+    Parameters
+    ----------
+    prob : LcvxProblem
+    t_f : float
+        Final time (s).
+    objective : {"fuel", "landing-error"}
+        ``landing-error`` uses the free-landing structure (distance to the target minimised).
+
+    Returns
+    -------
+    LcvxSolution
+        ``infeasible`` when the SOCP has no solution at this t_f.
+    """
+    t0 = time.perf_counter()
+    why = prob.check() if objective in OBJECTIVES else f"objective: expected one of {OBJECTIVES}"
+    if why:
+        return _empty_solution("invalid-input", why, str(objective), prob)
+    pl = _Planner(prob)
+    free = objective == "landing-error"
+    ref = evaluate_reference(prob, *straight_line_reference(prob))
+    _c, res, _ref, change = pl.fixed_point(float(t_f), ref, free, objective, 0.0, iters, tol_w)
+    if not res.feasible:
+        return _no_plan(pl, prob, objective, f"SOCP {res.status} at t_f = {t_f:g} s", t0)
+    return _package(pl, prob, objective, res, free, "converged", "ok", None, change, t0)
+
+
+def _no_plan(pl: _Planner, prob, objective, why, t0) -> LcvxSolution:
+    sol = _empty_solution("infeasible", why, objective, prob, len(pl.times), t0)
+    sol.socp_times_s = list(pl.times)
+    return sol
+
+
+def _package(pl: _Planner, prob, objective, res, free, status, message, reachable, change, t0) -> LcvxSolution:
+    r, v, m, u, s = pl.trajectory(res, free)
+    t = np.linspace(0.0, res.t_f, prob.K)
+    sol = LcvxSolution(status, message, objective, t, r, v, m, m[:, None] * u, m * s, t_f=res.t_f,
+                       target_m=np.asarray(prob.rf_m, float), reachable=reachable, n_solves=len(pl.times),
+                       socp_times_s=list(pl.times), drag_change_m_s2=change)
+    sol.defects = point_mass_defects(prob, t, r, v, m, u)
+    sol.solve_time_s = time.perf_counter() - t0
+    return sol
+
+
+# ---------------------------------------------------------------------------------------------- 6-DoF guess
+def _attitudes(d: np.ndarray, q_final: np.ndarray) -> np.ndarray:
+    """Quaternions with x_B along the unit rows of ``d``; roll carried node to node backwards from
+    ``q_final`` (y_B projected onto each new normal plane), hemisphere kept continuous."""
+    from gnc.frames import dcm_IB, quat_from_dcm_IB
+    K = d.shape[0]
+    Q = np.empty((K, 4))
+    y = dcm_IB(q_final)[:, 1]
+    for k in range(K - 1, -1, -1):
+        x = d[k]
+        yk = y - (y @ x) * x
+        if np.linalg.norm(yk) < 1e-6:
+            yk = np.cross([0.0, 0.0, 1.0], x) if abs(x[2]) < 0.9 else np.cross([0.0, 1.0, 0.0], x)
+        y = yk / np.linalg.norm(yk)
+        Q[k] = quat_from_dcm_IB(np.column_stack([x, y, np.cross(x, y)]))
+        if k < K - 1 and Q[k] @ Q[k + 1] < 0:
+            Q[k] = -Q[k]
+    return Q
+
+
+def lcvx_reference(problem, x0=None, q0_fixed: bool | None = None, solution: LcvxSolution | None = None,
+                   objective: str = "fuel"):
+    """:func:`initial_guess_6dof` plus the LCvx solution it came from: ``(X, U, sigma, solution)``, or
+    ``(None, None, None, solution)`` when the planner found no plan (``solution.status`` says why)."""
+    from gnc.frames import dcm_IB
+    from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX
+    if x0 is None:
+        x0, fixed = problem.initial_state()
+        q0_fixed = fixed if q0_fixed is None else q0_fixed
+    x0 = np.asarray(x0, dtype=float)
+    sol = solution or solve_lcvx(problem_from_guidance(problem, x0, K=problem.K), objective)
+    if not sol.converged or sol.t.size != problem.K:
+        return None, None, None, sol
+    K = problem.K
+    xf = problem.final_state()
+    Tn = np.linalg.norm(sol.T_I, axis=1)
+    d = np.empty((K, 3))
+    for k in range(K):
+        if Tn[k] > 1e-3 * problem.vehicle.engine.thrust_max_n:
+            d[k] = sol.T_I[k] / Tn[k]
+        else:       # coasting: engine first (alpha = pi), never below the horizon
+            s = np.linalg.norm(sol.v_I[k])
+            d[k] = -sol.v_I[k] / s if s > 1e-6 and sol.v_I[k, 0] < 0 else (1.0, 0.0, 0.0)
+    Q = _attitudes(d, xf[I_Q:I_Q + 4])
+    Q[-1] = xf[I_Q:I_Q + 4]
+    if q0_fixed:
+        Q[0] = x0[I_Q:I_Q + 4]
+    X = np.zeros((K, NX))
+    X[:, I_M], X[:, I_R:I_R + 3], X[:, I_V:I_V + 3], X[:, I_Q:I_Q + 4] = sol.m, sol.r_I, sol.v_I, Q
+    X[0, I_M], X[0, I_R:I_R + 3], X[0, I_V:I_V + 3] = x0[I_M], x0[I_R:I_R + 3], x0[I_V:I_V + 3]
+    dt = sol.t_f / (K - 1)
+    w_int = np.zeros((K - 1, 3))
+    for k in range(K - 1):       # body rate of each interval from the attitude change, q' = q (x) [w, 0] / 2
+        dq = _quat_conj_mul(Q[k], Q[k + 1])
+        n = np.linalg.norm(dq[:3])
+        w_int[k] = (2.0 * math.atan2(n, dq[3]) / dt) * (dq[:3] / n) if n > 1e-12 else 0.0
+    W = np.zeros((K, 3))
+    W[0], W[-1] = w_int[0], w_int[-1]
+    W[1:-1] = 0.5 * (w_int[:-1] + w_int[1:])
+    W[:, 0] = 0.0                 # no roll dynamics in Eq. 1 (omega_x stays at its initial value)
+    W[0] = x0[I_W:I_W + 3]
+    W[-1] = xf[I_W:I_W + 3]
+    w_max = math.radians(problem.vehicle.limits.omega_max_deg_s)
+    nrm = np.linalg.norm(W, axis=1, keepdims=True)
+    X[:, I_W:I_W + 3] = np.where(nrm > w_max, W * (w_max / np.maximum(nrm, 1e-12)), W)
+    U = np.zeros((K, NU))
+    for k in range(K):
+        U[k] = dcm_IB(X[k, I_Q:I_Q + 4]).T @ sol.T_I[k]
+    return X, U, float(sol.t_f), sol
+
+
+def initial_guess_6dof(problem, x0=None, q0_fixed: bool | None = None):
+    """Cold start of the 6-DoF guidance from the minimum-fuel LCvx plan of the same problem.
+
+    Parameters
+    ----------
+    problem : gnc.guidance.problem.GuidanceProblem
+        Its K, vehicle, environment, scenario and settings define the 3-DoF problem (:func:`problem_from_guidance`).
+    x0 : ndarray (14,), optional
+        Initial state (default the scenario's).  q0_fixed : keep x0's attitude at node 0 (default: scenario's).
+
+    Returns
+    -------
+    (X (K, 14), U (K, 3), sigma) or (None, None, None)
+        States ``[m, r_I, v_I, q_BI, omega_B]`` with x_B along the thrust (engine first while coasting, the
+        final attitude at the last node), omega_B from the attitude change (omega_x = 0), thrust in the body
+        frame, sigma = t_f.  None when the LCvx found no plan (:func:`lcvx_reference` returns the reason).
+    """
+    X, U, sigma, _sol = lcvx_reference(problem, x0, q0_fixed)
+    return X, U, sigma
+
+
+def _quat_conj_mul(p, q):
+    """``conj(p) (x) q`` (scalar-last Hamilton product): the rotation from p to q in p's body frame."""
+    from gnc.frames import quat_mul
+    pc = np.array([-p[0], -p[1], -p[2], p[3]])
+    return quat_mul(pc, np.asarray(q, float))
