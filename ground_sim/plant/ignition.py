@@ -8,7 +8,9 @@ at the command's plant time ``t``:
   engine has been off for at least ``min_coast_s``.  The attempt uses one ignition whatever its outcome; it
   fails with probability ``ignition_failure_probability`` (attempt ``k`` fails when the ``k``-th uniform draw
   of ``default_rng(SeedSequence([seed, 0x1A17]))`` is below it -- deterministic per seed), and a failed
-  attempt leaves the engine off and restarts the minimum coast.  A successful one lights the engine with its
+  attempt leaves the engine off and restarts the minimum coast; a start is edge-triggered, so the next
+  attempt needs an off command first (a held on demand after a failed start is refused, not retried).  A
+  successful one lights the engine with its
   start transient (:data:`ground_sim.plant.layout.ENG_STARTING`, :mod:`ground_sim.plant.actuators`).
 * **on -> off (shutdown)**: honoured once the engine has burnt for at least ``min_burn_s`` since its
   ignition (shut-down transient in the actuator kernel).
@@ -33,7 +35,8 @@ from ground_sim.plant.config import Engine
 __all__ = ["EngineSwitch", "REFUSALS"]
 
 #: reasons of refused demands (keys of :attr:`EngineSwitch.refused`)
-REFUSALS = ("relight-no-ignition-left", "relight-before-min-coast", "shutdown-before-min-burn")
+REFUSALS = ("relight-no-ignition-left", "relight-before-min-coast", "shutdown-before-min-burn",
+            "relight-after-failed-start")
 
 
 class EngineSwitch:
@@ -59,6 +62,7 @@ class EngineSwitch:
         self.refused: Counter = Counter()
         self.events: list[dict] = []
         self._refusing = ""
+        self._failed_start = False    # the last attempt failed and no off command came since
 
     def start(self, lit: bool) -> None:
         """The state at ``t = 0``: ``lit`` counts as the first ignition (no transient, never fails)."""
@@ -91,8 +95,12 @@ class EngineSwitch:
         want_on = demand_n > 0.0
         refusal = ""
         ignited = False
+        if not want_on:
+            self._failed_start = False
         if want_on and not self.lit:
-            if self.ignitions >= self.cfg.ignitions_max:
+            if self._failed_start:
+                refusal = REFUSALS[3]
+            elif self.ignitions >= self.cfg.ignitions_max:
                 refusal = REFUSALS[0]
             elif t_s - self.t_switch_s < self.cfg.min_coast_s - 1e-9:
                 refusal = REFUSALS[1]
@@ -125,6 +133,7 @@ class EngineSwitch:
         fail = bool(self._rng.random() < self.cfg.ignition_failure_probability)
         if fail:
             self.failed += 1
+            self._failed_start = True
             self.events.append({"t_s": float(t_s), "event": "ignition-failed", "ignition": self.ignitions})
             return False
         self.lit = True

@@ -124,10 +124,15 @@ def test_failure_probability_one_uses_the_ignition_and_restarts_the_coast():
     sw.start(lit=False)
     assert sw.command(0.0, 300e3) == (0.0, False)          # attempt 1 fails
     assert sw.failed == 1 and sw.ignitions == 1 and not sw.lit
-    assert sw.command(1.0, 300e3) == (0.0, False) and sw.refused[REFUSALS[1]] == 1   # new minimum coast
-    sw.command(2.0, 300e3)
-    sw.command(4.0, 300e3)                                 # attempts 2 and 3 fail too: budget spent
+    # edge-triggered: the held on demand is not a new attempt
+    assert sw.command(1.0, 300e3) == (0.0, False) and sw.refused[REFUSALS[3]] == 1 and sw.ignitions == 1
+    sw.command(1.1, 0.0)
+    assert sw.command(1.2, 300e3) == (0.0, False) and sw.refused[REFUSALS[1]] == 1   # coast restarted at 0 s
+    assert sw.command(2.0, 300e3) == (0.0, False) and sw.ignitions == 2              # attempt 2 fails
+    sw.command(2.1, 0.0)
+    sw.command(4.0, 300e3)                                                         # attempt 3 fails
     assert sw.failed == 3 and sw.ignitions == 3
+    sw.command(4.1, 0.0)
     assert sw.command(7.0, 300e3) == (0.0, False) and sw.refused[REFUSALS[0]] == 1
     assert [ev["event"] for ev in sw.events].count("ignition-failed") == 3
 

@@ -1,0 +1,125 @@
+"""The plan that always exists: 3-DoF lossless-convexification plans (:mod:`gnc.guidance.lcvx`) for the flight
+software, as on-board lookup tables the controller flies like a 6-DoF plan (attitude from the thrust direction).
+
+* **fallback** (``objective = "fuel"``): flown while no 6-DoF plan is (the first plan and its backup case
+  rejected, or the stored plan run out), re-planned at the guidance rate from the current state;
+* **safe landing** (``objective = "landing-error"``, Blackmore et al. 2010): the landing point nearest to the
+  pad -- the pad itself when it is reachable -- then minimum fuel to it; its landing point is where the
+  terminal phase lands (:attr:`LcvxPlanner.site_yz_m`).
+
+Both plans respect the lit engine's deep-throttle floor (``thrust_vac_min_n``, net of back pressure): a plan
+that never asks for less than the floor is flown with one burn, no relight -- the minimum-fuel plan without it
+coasts (T = 0) through the high-dynamic-pressure phase, and the tracking corrections of the coast relit the
+engine there (Table 2 with every 6-DoF plan refused: 370 m, 6.4 m/s without the floor, 68 m, 2.2 m/s with it;
+measured in the commit that added this module).  The 3-DoF plan has no angle-of-attack limit: its thrust is
+30-70 deg off the flow at 30-100 kPa from Table 2 (a 6-DoF plan keeps 5 deg above 3 kPa), so it is a fallback,
+not a substitute (turning its thrust into the AoA cone at those nodes instead overshot the pad by 2 km).
+
+A solve that fails keeps the previous table (its reason is counted); the solve runs off the control tick (the
+guidance task, or just after the tick that entered safe mode), and its plan starts at the time tag of the state
+it was planned from.
+"""
+from __future__ import annotations
+
+import time
+from collections import Counter
+
+import numpy as np
+
+from gnc.control.reference import PlanTable
+from gnc.guidance.lcvx import lcvx_reference, problem_from_guidance, solve_lcvx
+
+__all__ = ["LcvxPlanner"]
+
+
+class LcvxPlanner:
+    """3-DoF plans of one guidance problem into a preallocated :class:`PlanTable` (module docstring).
+
+    Parameters
+    ----------
+    problem : gnc.guidance.problem.GuidanceProblem
+        Vehicle, environment, boundary conditions and K of the flight's guidance.
+    capacity : int
+        Node capacity of the table (>= K).
+    clock : callable
+        Wall clock (s) for the solve-time statistics.
+    floor : bool
+        Plans respect the engine's deep-throttle floor (module docstring).
+    """
+
+    CLIMB_MAX_M_S = 1.0     # a safe-landing plan climbing faster than this anywhere is refused
+
+    def __init__(self, problem, capacity: int, clock=time.perf_counter, floor: bool = True):
+        self.problem = problem
+        self.floor = floor
+        self.table = PlanTable(max(capacity, problem.K))
+        self.clock = clock
+        self.requests = 0
+        self.accepted = 0
+        self.failures: Counter = Counter()
+        self.objective = ""
+        self.reachable: bool | None = None
+        self.site_yz_m = np.zeros(2)
+        self.last_message = ""
+        self.max_solve_s = 0.0
+
+    @property
+    def has_plan(self) -> bool:
+        return not self.table.empty
+
+    def plan(self, t_s: float, x_now: np.ndarray, objective: str) -> bool:
+        """Plan from the 6-DoF state ``x_now`` (``[m, r, v, q, omega]``, time tag ``t_s``); True if a new plan
+        is in the table.
+
+        Parameters
+        ----------
+        t_s : float
+            Mission time of the state (the plan's start).
+        x_now : ndarray (14,)
+            The state planned from.
+        objective : {"fuel", "landing-error"}
+
+        Returns
+        -------
+        bool
+        """
+        self.requests += 1
+        w0 = self.clock()
+        try:
+            pr = self.problem
+            prob = problem_from_guidance(pr, np.asarray(x_now, float), K=pr.K)
+            if self.floor:
+                prob = prob.with_(thrust_vac_min_n=pr.vehicle.engine.thrust_vac_min_n)
+            sol = solve_lcvx(prob, objective)
+            if not sol.converged:
+                self.failures[sol.status] += 1
+                self.last_message = sol.message
+                return False
+            climb = float(np.max(sol.v_I[:, 0]))
+            if objective == "landing-error" and climb > self.CLIMB_MAX_M_S:
+                self.failures["climbs"] += 1      # safe mode never climbs (tests/unit/flight_sw/test_fallback.py)
+                self.last_message = f"the landing plan climbs at {climb:.1f} m/s"
+                return False
+            X, U, sigma, _ = lcvx_reference(pr, np.asarray(x_now, float), q0_fixed=True, solution=sol)
+            if X is None:
+                self.failures["no-6dof-layout"] += 1
+                return False
+            self.table.load(t_s, np.linspace(0.0, sigma, pr.K), X, U)
+        except Exception as exc:               # noqa: BLE001 -- no exception escapes the flight software
+            self.failures[f"error: {type(exc).__name__}"] += 1
+            self.last_message = str(exc)
+            return False
+        finally:
+            self.max_solve_s = max(self.max_solve_s, self.clock() - w0)
+        self.accepted += 1
+        self.objective = objective
+        self.reachable = sol.reachable
+        self.site_yz_m[:] = sol.landing_point_m[1:]
+        self.last_message = sol.message
+        return True
+
+    def summary(self) -> dict:
+        return {"requests": self.requests, "accepted": self.accepted, "failures": dict(self.failures),
+                "objective": self.objective, "reachable": self.reachable,
+                "site_yz_m": [float(v) for v in self.site_yz_m], "message": self.last_message,
+                "max_solve_s": self.max_solve_s}
