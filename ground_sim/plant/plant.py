@@ -286,5 +286,10 @@ class Plant:
         s = metrics_summary(self._x, self._metrics, self._t, self.initial.mass_kg, self.vehicle.mass.dry_mass_kg,
                             self.event, self.reason, self.clip_counts)
         s["sensor_dropouts"] = self._sensors.dropouts
-        s["engine"] = self.engine.summary()
+        e = self.engine.summary()
+        s["engine_ignitions"] = e["ignitions"]            # attempts, the lit start included
+        s["engine_failed_starts"] = e["ignitions_failed"]
+        s["engine_shutdowns"] = e["shutdowns"]
+        s["engine_refused"] = e["refused"]
+        s["engine_events"] = e["events"]
         return s

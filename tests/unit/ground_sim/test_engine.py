@@ -55,7 +55,7 @@ def test_start_transient_rises_with_its_time_constant_then_the_throttle_lag():
     assert np.all(np.diff(T) > 0) and T[-1] == pytest.approx(u, rel=1e-3)
     # the mass flow follows the delivered thrust (vacuum: m' = -T / (Isp g0)) throughout the transient
     assert np.allclose(-mdot, T / (VEH.engine.isp_s * G0), rtol=1e-12)
-    assert pl.summary()["engine"]["ignitions"] == 1
+    assert pl.summary()["engine_ignitions"] == 1
 
 
 def test_shutdown_transient_decays_and_cuts_off():
@@ -71,7 +71,7 @@ def test_shutdown_transient_decays_and_cuts_off():
     k = int(np.argmax(~lit))
     assert T[k - 1] >= th.shutdown_cutoff_n and T[k] == 0.0 and np.all(T[k:] == 0.0)
     assert np.all(mdot[k:] == 0.0)
-    s = pl.summary()["engine"]
+    s = pl.engine.summary()
     assert s["shutdowns"] == 1 and s["events"][-1]["event"] == "shutdown"
     assert s["events"][-1]["burn_s"] == pytest.approx(e.min_burn_s + 0.5, abs=pl.tick_s)
 
@@ -83,10 +83,10 @@ def test_lit_start_counts_and_the_budget_refuses_the_fourth_ignition():
     for _ in range(e.ignitions_max):                       # lit start + 2 relights use the budget of 3
         pl.run(on, e.min_burn_s)
         pl.run(off, e.min_coast_s)
-    s = pl.summary()["engine"]
+    s = pl.engine.summary()
     assert s["ignitions"] == e.ignitions_max and s["shutdowns"] == e.ignitions_max
     pl.run(on, 1.0)                                        # a fourth ignition: refused, the engine stays off
-    s = pl.summary()["engine"]
+    s = pl.engine.summary()
     assert pl.outputs()["thrust_vac_n"] == 0.0 and s["ignitions"] == e.ignitions_max
     assert s["refused"][REFUSALS[0]] == 1 and s["events"][-1]["reason"] == REFUSALS[0]
     assert [ev["event"] for ev in s["events"]].count("ignition") == e.ignitions_max
@@ -101,7 +101,7 @@ def test_shutdown_before_the_minimum_burn_keeps_the_floor_then_is_honoured():
     assert pl._cmd[L.C_TVAC] == th.thrust_vac_min_n
     # held off demand: the engine shuts down as soon as the minimum burn is over (Plant.run re-judges it)
     pl.run(ActuatorCommand(0.0, 0.0), 3.0)
-    s = pl.summary()["engine"]
+    s = pl.engine.summary()
     assert s["refused"][REFUSALS[2]] == 1 and s["shutdowns"] == 1
     shut = [ev for ev in s["events"] if ev["event"] == "shutdown"][0]
     assert shut["t_s"] == pytest.approx(t_ign + e.min_burn_s, abs=pl.dt_s)
