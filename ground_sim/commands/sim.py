@@ -6,8 +6,8 @@
 Prints a short summary (``--json``: one JSON object with at least case, aero, final_mass_kg,
 lateral_error_m, final_speed_m_s, touchdown_time_s, guidance_updates, guidance_rejected, cycle_slips,
 ended_by).  ``--out DIR`` writes ``telemetry.csv`` (flight software, 10 Hz), ``truth.csv`` (plant, 10 Hz),
-``summary.json``, ``events.json`` and the Figure-9-like plots ``trajectory.png``, ``altitude_velocity.png``,
-``deflections.png``, ``thrust.png``.  Exit status 0 for a touchdown within the landing goal (10 m, 2 m/s),
+``summary.json``, ``events.json``, the Figure-9-like plots ``trajectory.png``, ``altitude_velocity.png``,
+``deflections.png``, ``thrust.png``, ``attitude.png`` (:mod:`ground_sim.plots.flight`) and ``report.html``.  Exit status 0 for a touchdown within the landing goal (10 m, 2 m/s),
 1 for any other ending, 2 for bad input.
 """
 from __future__ import annotations
@@ -91,72 +91,8 @@ def write_artefacts(out: Path, result) -> None:
               "plans": [i.as_dict() for i in result.fsw.store.history],
               "scheduler": result.fsw.scheduler.stats()}
     (out / "events.json").write_text(json.dumps(_jsonable(events), indent=2))
+    from ground_sim.plots.flight import plot_flight
     plot_flight(out, result)
-
-
-def plot_flight(out: Path, result) -> None:
-    """Figure-9-like plots: trajectory, altitude vs velocity, TVC and fin deflections, thrust + threshold."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from ground_sim.plant.plant import TELEMETRY_COLUMNS
-    T = {c: i for i, c in enumerate(TELEMETRY_COLUMNS)}
-    tr = result.truth
-    tel = result.fsw.telemetry
-    t = tr[:, T["t_s"]]
-    case = result.summary["case"]
-
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4.5))
-    ax[0].plot(tr[:, T["r_z_m"]] / 1e3, tr[:, T["r_x_m"]] / 1e3, label="flown")
-    ref_x, ref_z = tel.column("ref_r_x_m"), tel.column("ref_r_z_m")
-    ax[0].plot(ref_z / 1e3, ref_x / 1e3, "--", label="reference (plan)")
-    ax[0].plot([0], [0], "k*", ms=10, label="landing site")
-    ax[0].set(xlabel="z_I [km]", ylabel="altitude x_I [km]", title=f"{case}: trajectory")
-    ax[0].legend()
-    ax[0].grid(True)
-    ax[1].plot(tr[:, T["r_y_m"]], tr[:, T["r_z_m"]])
-    ax[1].plot([0], [0], "k*", ms=10)
-    ax[1].set(xlabel="y_I [m]", ylabel="z_I [m]", title="ground track")
-    ax[1].grid(True)
-    fig.tight_layout()
-    fig.savefig(out / "trajectory.png", dpi=110)
-    plt.close(fig)
-
-    speed = np.linalg.norm(tr[:, T["v_x_m_s"]:T["v_z_m_s"] + 1], axis=1)
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    ax.plot(speed, tr[:, T["r_x_m"]] / 1e3)
-    ax.set(xlabel="|v| [m/s]", ylabel="altitude [km]", title=f"{case}: altitude vs velocity")
-    ax.grid(True)
-    fig.tight_layout()
-    fig.savefig(out / "altitude_velocity.png", dpi=110)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    ax[0].plot(t, np.degrees(tr[:, T["gimbal_y_rad"]]), label="gimbal y")
-    ax[0].plot(t, np.degrees(tr[:, T["gimbal_z_rad"]]), label="gimbal z")
-    ax[0].set(ylabel="TVC [deg]", title=f"{case}: control inputs")
-    ax[0].legend()
-    ax[0].grid(True)
-    for k in range(4):
-        ax[1].plot(t, np.degrees(tr[:, T[f"fin{k + 1}_rad"]]), label=f"fin {k + 1}")
-    ax[1].set(xlabel="t [s]", ylabel="fins [deg]")
-    ax[1].legend(ncol=4)
-    ax[1].grid(True)
-    fig.tight_layout()
-    fig.savefig(out / "deflections.png", dpi=110)
-    plt.close(fig)
-
-    thr = result.fsw.control.allocation.tvc_thrust_threshold_n
-    fig, ax = plt.subplots(figsize=(7, 3.8))
-    ax.plot(tel.column("t_s"), tel.column("thrust_ref_net_n") / 1e3, label="reference |T| (net)")
-    ax.plot(t, tr[:, T["thrust_net_n"]] / 1e3, label="delivered (net)")
-    ax.axhline(thr / 1e3, color="r", ls="--", label="TVC / fins threshold")
-    ax.set(xlabel="t [s]", ylabel="thrust [kN]", title=f"{case}: thrust magnitude")
-    ax.legend()
-    ax.grid(True)
-    fig.tight_layout()
-    fig.savefig(out / "thrust.png", dpi=110)
-    plt.close(fig)
 
 
 def human_summary(s: dict) -> str:

@@ -100,7 +100,7 @@ def write_artefacts(out: Path, problem: GuidanceProblem, res: GuidanceResult, su
     (out / "solution.json").write_text(json.dumps(sol, indent=2))
     if res.X.size:
         from ground_sim.guidance_plots import plot_guidance_solution
-        plot_guidance_solution(out, res)
+        plot_guidance_solution(out, res, problem)
 
 
 def run(args) -> int:

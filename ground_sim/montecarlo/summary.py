@@ -1,4 +1,5 @@
-"""Landing criteria per run, campaign statistics (``summary.json``) and plots."""
+"""Landing criteria per run and campaign statistics (``summary.json``); the plots are in
+:mod:`ground_sim.plots.montecarlo`."""
 from __future__ import annotations
 
 import math
@@ -114,64 +115,7 @@ def summarize(rows: list[dict], crit: Criteria, n_planned: int, *, extra: dict |
 
 
 def plot_campaign(out_dir: Path, rows: list[dict], crit: Criteria) -> list[Path]:
-    """``landing_dispersion.png`` (touchdown points, criteria circle) and ``histograms.png`` (final mass,
-    lateral error, touchdown speed).  Returns the files written."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    out_dir = Path(out_dir)
-    ok = [r for r in rows if r.get("status") == "ok"]
-    written = []
-
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5.8))
-    rr = crit.lateral_error_max_m
-    th = np.linspace(0, 2 * np.pi, 200)
-    groups = ((lambda r: bool(r.get("success")), "tab:green", "o", "success"),
-              (lambda r: not r.get("success") and r.get("event") == "touchdown", "tab:red", "o", "touchdown, miss"),
-              (lambda r: r.get("event") != "touchdown", "tab:purple", "x", "no touchdown (end of run)"))
-    for ax, zoom in ((axes[0], False), (axes[1], True)):
-        for sel, colour, marker, label in groups:
-            pts = [(r["final_r_y_m"], r["final_r_z_m"]) for r in ok if sel(r)
-                   and _num(r, "final_r_y_m") is not None and _num(r, "final_r_z_m") is not None]
-            if pts:
-                y, z = np.array(pts).T
-                ax.scatter(y, z, s=12, c=colour, marker=marker, label=f"{label} ({len(pts)})", alpha=0.7)
-        ax.plot(rr * np.cos(th), rr * np.sin(th), "k--", lw=1, label=f"criterion {rr:g} m")
-        ax.plot(0, 0, "k+", ms=12)
-        ax.set_xlabel("y_I at end of run [m]")
-        ax.set_ylabel("z_I at end of run [m]")
-        ax.grid(alpha=0.3)
-        ax.set_aspect("equal", adjustable="box" if zoom else "datalim")
-        if zoom:
-            ax.set_xlim(-3 * rr, 3 * rr)
-            ax.set_ylim(-3 * rr, 3 * rr)
-            ax.set_title(f"zoom: +-{3 * rr:g} m")
-        else:
-            ax.set_title(f"Landing dispersion ({len(ok)} finished runs)")
-            ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    p = out_dir / "landing_dispersion.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    written.append(p)
-
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    for ax, key, label, lim in ((axes[0], "final_mass_kg", "final mass [kg]", None),
-                                (axes[1], "lateral_error_m", "lateral error [m]", crit.lateral_error_max_m),
-                                (axes[2], "final_speed_m_s", "speed at end of run [m/s]",
-                                 crit.touchdown_speed_max_m_s)):
-        vals = [v for v in (_num(r, key) for r in ok) if v is not None]
-        if vals:
-            ax.hist(vals, bins=min(40, max(5, int(math.sqrt(len(vals))) * 2)), color="tab:blue", alpha=0.8)
-        if lim is not None:
-            ax.axvline(lim, color="k", ls="--", lw=1, label=f"criterion {lim:g}")
-            ax.legend(fontsize=8)
-        ax.set_xlabel(label)
-        ax.set_ylabel("runs")
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    p = out_dir / "histograms.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    written.append(p)
-    return written
+    """The campaign plots (:func:`ground_sim.plots.montecarlo.plot_campaign`, imported on use: matplotlib stays
+    out of the workers)."""
+    from ground_sim.plots.montecarlo import plot_campaign as plot
+    return plot(out_dir, rows, crit)

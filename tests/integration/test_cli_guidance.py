@@ -25,7 +25,7 @@ def test_solve_json_and_artefacts(tmp_path, capsys):
                 "wet_mass_kg", "thrust_max_n", "gimbal_max_deg", "tilt_max_deg", "omega_max_deg_s",
                 "glide_slope_deg"):
         assert key in sol["vehicle"]
-    for png in ("thrust.png", "pitch.png", "trajectory.png"):
+    for png in ("thrust.png", "tilt.png", "trajectory.png"):
         assert (tmp_path / png).stat().st_size > 1000
     # the CSV is the plan: last row is the Table 2 target
     last = dict(zip(rows[0], map(float, rows[-1])))

@@ -1,0 +1,1 @@
+"""Figures of guidance solutions, closed-loop flights and Monte Carlo campaigns (PNG, no pyplot state)."""
