@@ -299,7 +299,10 @@ def run_run(args) -> int:
     if "comparison_error" in r:
         lines.append(f"  vs in-process run: not available ({r['comparison_error']})")
     if "out_dir" in r:
-        lines.append(f"  wrote {r['out_dir']}/hil_report.json and the node logs")
+        from ground_sim.commands.sim import LANDING_GOAL
+        from ground_sim.report import write_hil_report
+        write_hil_report(r["out_dir"], r, LANDING_GOAL)
+        lines.append(f"  wrote {r['out_dir']}/hil_report.json, report.html, plots and the node logs")
     return _finish(args, r, lines)
 
 

@@ -112,6 +112,9 @@ def run(args) -> int:
     spec = _spec(args)
     res = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                        progress=sys.stderr, plots=not args.no_plots)
+    if res.out_dir is not None:
+        from ground_sim.report import write_campaign_report
+        write_campaign_report(res.out_dir, res.summary)
     out = dict(res.summary)
     out["exit_code"] = res.exit_code
     out["out_dir"] = str(res.out_dir) if res.out_dir else None

@@ -93,6 +93,8 @@ def write_artefacts(out: Path, result) -> None:
     (out / "events.json").write_text(json.dumps(_jsonable(events), indent=2))
     from ground_sim.plots.flight import plot_flight
     plot_flight(out, result)
+    from ground_sim.report import write_sim_report
+    write_sim_report(out, _jsonable(result.summary), LANDING_GOAL)
 
 
 def human_summary(s: dict) -> str:

@@ -41,7 +41,7 @@ def test_nominal_closed_loop_flight_lands(tmp_path):
     assert [t["to"] for t in s["transitions"]] == ["powered_descent", "terminal", "touchdown"]
     # artefacts: 10 Hz telemetry, truth, plots
     for name in ("telemetry.csv", "truth.csv", "summary.json", "events.json", "trajectory.png",
-                 "altitude_velocity.png", "deflections.png", "thrust.png"):
+                 "altitude_velocity.png", "deflections.png", "thrust.png", "attitude.png", "report.html"):
         assert (out / name).stat().st_size > 0, name
     tel = np.genfromtxt(out / "telemetry.csv", delimiter=",", names=True)
     assert np.allclose(np.diff(tel["t_s"]), 0.1)
