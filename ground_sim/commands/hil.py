@@ -5,7 +5,8 @@
 * ``rlv hil proxy``  -- the fault-injecting proxy between them (:mod:`ground_sim.hil.proxy`);
 * ``rlv hil run``    -- all three as subprocesses, one flight, the report (:mod:`ground_sim.hil.run`);
 * ``rlv hil soak``   -- ``run`` with back-to-back flights in the same processes for M minutes, sampling their
-  memory (:mod:`ground_sim.hil.soak`).
+  memory (:mod:`ground_sim.hil.soak`);
+* ``rlv hil xtce``   -- the packet table as XTCE (:mod:`flight_sw.hil.xtce`).
 
 Every sub-command prints a short human summary, or one JSON object with ``--json``; artefacts go to ``--out``.
 Packets: ``flight_sw/hil/PACKETS.md``.
@@ -135,6 +136,12 @@ def register(subparsers) -> None:
                         "stays time-shared); needs CAP_SYS_NICE")
     _common(p, ready=False)
     p.set_defaults(func=run_soak)
+
+    p = sub.add_parser("xtce", help="write the packet table as XTCE (the XML that Yamcs and other mission-control "
+                                    "tools read)")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="XTCE file to write (default: flight_sw/hil/PACKETS.xtce.xml, next to PACKETS.md)")
+    p.set_defaults(func=run_xtce)
 
 
 def _choices(args):
@@ -305,6 +312,14 @@ def run_run(args) -> int:
         lines.append(f"  wrote {r['out_dir']}/hil_report.json, report.html, plots and the node logs")
     return _finish(args, r, lines)
 
+
+
+# ---------------------------------------------------------------------------------------------- xtce
+def run_xtce(args) -> int:
+    from flight_sw.hil.xtce import XTCE_FILE, write_xtce
+    path = write_xtce(args.out or XTCE_FILE)
+    print(f"wrote {path}")
+    return 0
 
 
 # ---------------------------------------------------------------------------------------------- soak
