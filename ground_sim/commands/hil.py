@@ -6,6 +6,8 @@
 * ``rlv hil run``    -- all three as subprocesses, one flight, the report (:mod:`ground_sim.hil.run`);
 * ``rlv hil soak``   -- ``run`` with back-to-back flights in the same processes for M minutes, sampling their
   memory (:mod:`ground_sim.hil.soak`);
+* ``rlv hil ground`` -- the ground station: telemetry recorded, live page, ground commands
+  (:mod:`ground_sim.hil.ground`); ``rlv hil run --ground`` starts it alongside;
 * ``rlv hil xtce``   -- the packet table as XTCE (:mod:`flight_sw.hil.xtce`).
 
 Every sub-command prints a short human summary, or one JSON object with ``--json``; artefacts go to ``--out``.
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 
 from flight_sw.hil.runtime import DEFAULT_PORTS, LOOPBACK, parse_addr
+from ground_sim.hil.ground import DEFAULT_HTTP_PORT as GROUND_HTTP_PORT
 
 
 def _addr(default_port):
@@ -120,6 +123,11 @@ def register(subparsers) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="plant, proxy and flight-software loops under SCHED_FIFO (priority 10; the guidance worker "
                         "stays time-shared); needs CAP_SYS_NICE")
+    p.add_argument("--ground", action="store_true",
+                   help="start the ground station (rlv hil ground) alongside: live page, telemetry recorded, "
+                        "ground commands")
+    p.add_argument("--ground-http", default=f"{LOOPBACK}:{GROUND_HTTP_PORT}", metavar="HOST:PORT",
+                   help=f"with --ground: address of the live page (default {LOOPBACK}:{GROUND_HTTP_PORT}; port 0: any)")
     _common(p, ready=False)
     p.set_defaults(func=run_run)
 
@@ -136,6 +144,19 @@ def register(subparsers) -> None:
                         "stays time-shared); needs CAP_SYS_NICE")
     _common(p, ready=False)
     p.set_defaults(func=run_soak)
+
+    p = sub.add_parser("ground", help="ground station: receive the FSW node's telemetry, record it, serve a live "
+                                      "page on 127.0.0.1, send ground commands")
+    p.add_argument("--bind", default=_addr(DEFAULT_PORTS["ground"]),
+                   help="UDP address the FSW node sends telemetry to (its --ground) HOST:PORT")
+    p.add_argument("--fsw", default=_addr(DEFAULT_PORTS["fsw"]), help="FSW node HOST:PORT (where commands go)")
+    p.add_argument("--http", default=f"{LOOPBACK}:{GROUND_HTTP_PORT}",
+                   help=f"address of the live page HOST:PORT (default {LOOPBACK}:{GROUND_HTTP_PORT}; port 0: any)")
+    p.add_argument("--timeout", type=float, default=None, help="wall s, whole run (default: until Ctrl-C)")
+    p.add_argument("--idle-timeout", type=float, default=None,
+                   help="wall s without telemetry (after the first packet) that ends the run")
+    _common(p)
+    p.set_defaults(func=run_ground_cmd)
 
     p = sub.add_parser("xtce", help="write the packet table as XTCE (the XML that Yamcs and other mission-control "
                                     "tools read)")
@@ -244,7 +265,8 @@ def run_run(args) -> int:
     cfg = HilRunConfig(choices=_choices(args), profile=args.fault_profile, seed=args.fault_seed, speed=args.speed,
                        guidance=args.guidance, guidance_nice=args.guidance_nice, stale_timeout_s=args.stale_timeout,
                        out_dir=args.out, lockstep=args.lockstep,
-                       timeout_s=args.timeout, compare=not args.no_compare, rt_priority=10 if args.realtime else 0)
+                       timeout_s=args.timeout, compare=not args.no_compare, rt_priority=10 if args.realtime else 0,
+                       ground_http=args.ground_http if args.ground else None)
     try:
         r = run_hil(cfg)
     except RuntimeError as exc:       # a node failed to start (its log tail is in the message)
@@ -312,6 +334,28 @@ def run_run(args) -> int:
         lines.append(f"  wrote {r['out_dir']}/hil_report.json, report.html, plots and the node logs")
     return _finish(args, r, lines)
 
+
+
+# ---------------------------------------------------------------------------------------------- ground
+def run_ground_cmd(args) -> int:
+    import sys
+    from ground_sim.hil.ground import GroundConfig, run_ground
+    cfg = GroundConfig(bind=parse_addr(args.bind, "--bind"), fsw=parse_addr(args.fsw, "--fsw"),
+                       http=parse_addr(args.http, "--http"), timeout_s=args.timeout, idle_timeout_s=args.idle_timeout)
+
+    def ready(url):
+        print(f"hil ground: live page {url}  (telemetry on udp {args.bind}, commands to {args.fsw}; Ctrl-C ends)",
+              file=sys.stderr, flush=True)
+    s = run_ground(cfg, out_dir=args.out, ready_file=args.ready_file, on_ready=ready)
+    lk = s["link"]
+    human = "\n".join([
+        f"hil ground: {s['stop_reason']} after {s['wall_time_s']:.1f} s; {s['telemetry_received']} telemetry packets, "
+        f"rejected {lk['rejected_total']}, lost {lk['lost']}",
+        f"  commands: {s['commands_sent']} sent, {s['commands_acknowledged']} acknowledged, "
+        f"{s['commands_accepted']} accepted",
+    ] + ([f"  wrote {args.out}/ground_telemetry.jsonl, ground_commands.jsonl, ground_summary.json"] if args.out else []))
+    _emit(args, s, human)
+    return 0
 
 
 # ---------------------------------------------------------------------------------------------- xtce

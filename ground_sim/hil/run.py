@@ -63,6 +63,7 @@ class HilRunConfig:
     soak_s: float | None = None          # soak: back-to-back flights in the same processes for this long (wall)
     memory_sample_s: float | None = None  # sample the nodes' RSS this often (wall s); None: not sampled
     rt_priority: int = 0                 # > 0: plant, proxy and FSW loops under SCHED_FIFO at this priority
+    ground_http: str | None = None       # HOST:PORT: start the ground station (rlv hil ground) serving its page there
 
 
 def free_udp_ports(n: int) -> list[int]:
@@ -298,7 +299,7 @@ def run_hil(cfg: HilRunConfig) -> dict:
         out = Path(cfg.out_dir)
         out.mkdir(parents=True, exist_ok=True)
     for old in ("ready_proxy.json", "ready_fsw.json", "ready_plant.json", "plant_summary.json", "fsw_summary.json",
-                "proxy_stats.json", "hil_report.json"):
+                "proxy_stats.json", "hil_report.json", "ready_ground.json", "ground_summary.json"):
         (out / old).unlink(missing_ok=True)     # never report a previous run's files
     from ground_sim.hil.setup import sil_config
     scfg = sil_config(ch)                               # validates the choices, gives t_max and case
@@ -331,6 +332,10 @@ def run_hil(cfg: HilRunConfig) -> dict:
                              "--timeout", repr(timeout + 60.0), "--out", str(out), "--rt-priority", str(cfg.rt_priority),
                              "--ready-file", str(out / "ready_proxy.json"), "--json"])
         kids.wait_ready("proxy", cfg.start_timeout_s)
+        if cfg.ground_http is not None:     # --ground: the ground station first, the FSW node sends to it
+            from ground_sim.hil.ground import start_ground_child
+            fsw_args += ["--ground", start_ground_child(kids, out, a_fsw, cfg.ground_http, free_udp_ports(1)[0],
+                                                        timeout + 60.0, cfg.start_timeout_s)["udp"]]
         kids.start("fsw", fsw_args)
         kids.wait_ready("fsw", cfg.start_timeout_s)
         kids.start("plant", _sim_args(ch) + ["--bind", a_plant, "--fsw", a_pp, "--speed", repr(cfg.speed),
@@ -377,6 +382,7 @@ def run_hil(cfg: HilRunConfig) -> dict:
         "plant_commands": (plant or {}).get("commands"),
         "cpu_time_s": {"plant": (plant or {}).get("cpu_time_s"), "fsw": (fsw or {}).get("cpu_time_s")},
         "fsw_counters": (fsw or {}).get("counters"),
+        "ground": _read_json(out / "ground_summary.json") if cfg.ground_http is not None else None,
         "complete": plant is not None and fsw is not None and proxy is not None and not interrupted,
         "interrupted": interrupted,
         "realtime": None if not cfg.rt_priority else {"plant": (plant or {}).get("realtime"),
