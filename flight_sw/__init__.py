@@ -1,3 +1,36 @@
 """Flight software around the gnc algorithms: scheduler (one clock, rate groups, budgets, cycle slips),
 guidance worker (asynchronous re-plans in simulated time), plan store (acceptance checks), mode manager,
-telemetry, and :class:`flight_sw.fsw.FlightSoftware` tying them together.  Imports ``gnc`` only."""
+telemetry, and :class:`flight_sw.fsw.FlightSoftware` tying them together.  Imports ``gnc`` only.
+
+Public names are imported on first use (PEP 562)::
+
+    from flight_sw import FlightSoftware, load_fsw, Mode
+    fsw = FlightSoftware(load_fsw())               # then: command = fsw.step(sensor_data) every base tick
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from gnc.lazy_exports import lazy_exports
+
+_EXPORTS = {
+    "FlightSoftware": "fsw", "make_guidance": "fsw",
+    "FswParams": "params", "load_fsw": "params",
+    "Mode": "modes", "Transition": "modes", "ModeManager": "modes",
+    "PlanStore": "plan_store", "PlanInfo": "plan_store", "check_plan": "plan_store",
+    "Scheduler": "scheduler", "Task": "scheduler",
+    "GuidanceWorker": "guidance_task",
+    "Telemetry": "telemetry", "COLUMNS": "telemetry",
+}
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:  # pragma: no cover
+    from flight_sw.fsw import FlightSoftware, make_guidance
+    from flight_sw.guidance_task import GuidanceWorker
+    from flight_sw.modes import Mode, ModeManager, Transition
+    from flight_sw.params import FswParams, load_fsw
+    from flight_sw.plan_store import PlanInfo, PlanStore, check_plan
+    from flight_sw.scheduler import Scheduler, Task
+    from flight_sw.telemetry import COLUMNS, Telemetry
+
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

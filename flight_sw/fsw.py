@@ -166,7 +166,19 @@ class FlightSoftware:
         return info
 
     def step(self, sensor) -> ActuatorCommand:
-        """One base tick: run the due tasks on ``sensor``; return the actuator command of this tick."""
+        """One base tick: run the due tasks on ``sensor``; return the actuator command of this tick.
+
+        Parameters
+        ----------
+        sensor : gnc.interfaces.SensorData or numpy.ndarray
+            The sample of this tick (an array in the ``SensorData`` layout is accepted; invalid, NaN or stale
+            samples get the defined responses of the module docstring).
+
+        Returns
+        -------
+        gnc.interfaces.ActuatorCommand
+            Always finite; no exception escapes.
+        """
         if not self.started:
             try:
                 self.start(sensor)

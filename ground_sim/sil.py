@@ -189,7 +189,22 @@ def _rest_on_pad(fsw: FlightSoftware, last: SensorData, cmd, window_s: float = 3
 
 
 def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
-    """Fly one closed-loop re-entry; returns the summary (the ``rlv sim --json`` fields and more)."""
+    """Fly one closed-loop re-entry (plant and flight software on one simulated clock).
+
+    Parameters
+    ----------
+    cfg : SilConfig, optional
+        Case, plant aero and wind, seed, scenario, time limit, faults, flight-software parameters; default
+        ``SilConfig()`` (LosslessTime2, Table 2, drag, no wind).
+    clock : callable
+        Wall clock of the flight software's budgets.
+
+    Returns
+    -------
+    SilResult
+        ``summary`` (the ``rlv sim --json`` fields and more), ``fsw`` (the flight software: ``telemetry``,
+        ``events``, ``modes``, ``store``), ``plant`` and ``truth`` (rows of ``truth_columns``).
+    """
     cfg = cfg or SilConfig()
     cfg.validate()
     wall0 = time.perf_counter()

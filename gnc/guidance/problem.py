@@ -67,7 +67,21 @@ class GuidanceProblem:
     @classmethod
     def from_files(cls, case: str = "SCVxTime1", nodes: int | None = None, vehicle=None, environment=None,
                    scenario=None, guidance=None) -> "GuidanceProblem":
-        """Load the shipped (or given) TOML files; ``nodes`` overrides the K of the guidance settings."""
+        """Load the shipped (or given) TOML files; ``nodes`` overrides the K of the guidance settings.
+
+        Parameters
+        ----------
+        case : str
+            Table 1 case name (:data:`gnc.guidance.cases.CASES`).
+        nodes : int, optional
+            K (Eq. 4); default: the guidance settings'.
+        vehicle, environment, scenario, guidance : path, optional
+            TOML files replacing the shipped ones.
+
+        Returns
+        -------
+        GuidanceProblem
+        """
         g = config.load_guidance(guidance)
         return cls(config.load_vehicle(vehicle), config.load_environment(environment),
                    config.load_scenario(scenario), g, get_case(case), int(nodes if nodes is not None else g.nodes))
@@ -95,7 +109,15 @@ class GuidanceProblem:
         return x
 
     def initial_state(self) -> tuple[np.ndarray, bool]:
-        """Scenario initial state and whether its attitude is fixed (identity placeholder when free)."""
+        """Scenario initial state and whether its attitude is fixed (identity placeholder when free).
+
+        Returns
+        -------
+        x0 : numpy.ndarray
+            (NX,) state: mass, r_I, v_I, q_BI (scalar-last), omega_B.
+        q0_fixed : bool
+            True when the scenario imposes the initial attitude (pass it to ``SCvxGuidance.solve``).
+        """
         i = self.scenario.initial
         x = np.zeros(NX)
         x[I_M] = i.mass_kg

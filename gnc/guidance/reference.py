@@ -81,9 +81,28 @@ def warm_start(t_plan: np.ndarray, X_plan: np.ndarray, U_plan: np.ndarray, elaps
                x_now: np.ndarray, K: int, min_tof_s: float = 1.0):
     """Shift a plan by ``elapsed_s`` and resample it on K nodes starting at the current state ``x_now``.
 
-    Returns ``(X, U, sigma)`` with ``sigma = t_f - elapsed`` (at least ``min_tof_s``).  The mismatch
-    ``x_now - X_plan(elapsed)`` is added with a weight falling linearly from 1 at the first node to 0 at the
-    last, so the reference starts exactly at the current state and still ends on the target.
+    The mismatch ``x_now - X_plan(elapsed)`` is added with a weight falling linearly from 1 at the first node
+    to 0 at the last, so the reference starts exactly at the current state and still ends on the target.
+
+    Parameters
+    ----------
+    t_plan, X_plan, U_plan : numpy.ndarray
+        The plan's node times (from its start), states and controls.
+    elapsed_s : float
+        Time flown since the plan's start, s.
+    x_now : numpy.ndarray
+        Current state (NX,).
+    K : int
+        Nodes of the new reference.
+    min_tof_s : float
+        Lower bound of the remaining time of flight.
+
+    Returns
+    -------
+    X, U : numpy.ndarray
+        (K, NX) states and (K, NU) controls.
+    sigma : float
+        Remaining time of flight ``t_f - elapsed`` (at least ``min_tof_s``).
     """
     tof = max(float(t_plan[-1]) - elapsed_s, min_tof_s)
     t_new = elapsed_s + np.linspace(0.0, tof, K)

@@ -400,6 +400,29 @@ class SCvxGuidance:
     # ------------------------------------------------------------------ main loop
     def solve(self, x0: np.ndarray, q0_fixed: bool = False, reference=None, budget_s: float | None = None,
               xf: np.ndarray | None = None) -> GuidanceResult:
+        """Run the SCvx loop (Eqs. 19-21) from ``x0`` to ``xf``.
+
+        Parameters
+        ----------
+        x0 : numpy.ndarray
+            Initial state (NX,) in the :mod:`gnc.models.dynamics` layout; ``GuidanceProblem.initial_state()``
+            gives the scenario's.
+        q0_fixed : bool
+            Whether the initial attitude is imposed (else free, Table 2's choice).
+        reference : tuple, optional
+            ``(X, U, sigma)`` to start from (:func:`gnc.guidance.reference.warm_start`); default: the cold guess.
+        budget_s : float, optional
+            Wall-clock budget in seconds; default: ``settings.time_budget_s``.
+        xf : numpy.ndarray, optional
+            Target state; default: ``problem.final_state()``.
+
+        Returns
+        -------
+        GuidanceResult
+            ``status`` (``converged``, ``max-iterations``, ``budget-exceeded``, ``solver-failed``,
+            ``invalid-input``), the nodes ``t_s``, ``X``, ``U`` (thrust in the body frame), ``tof_s``,
+            ``final_mass_kg``, timings and the per-iteration history.
+        """
         t_start = time.perf_counter()
         pr = self.problem
         s = pr.settings
