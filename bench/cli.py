@@ -1,7 +1,9 @@
-"""``python -m bench``: guidance latency, CVXPY baselines, cold-process costs and runtime probes.
+"""``python -m bench``: guidance latency and its phase split, one subproblem under the microscope (KKT size,
+Clarabel per interior-point iteration against one LDL factorisation, settings, reformulations), the settings
+and tolerances on the whole loop, CVXPY baselines, closed-loop and Monte Carlo throughput, cold-process costs.
 
-Nothing is asserted about speed: every figure is reported, and the issue-5 targets are printed beside the
-measured numbers with met / NOT met.
+Nothing is asserted about speed: every figure is reported, and the issue-14 targets (ratios of the figures
+of commit 8c20c71, :mod:`bench.calibrate`) are printed beside the measured numbers with met / NOT met.
 """
 from __future__ import annotations
 
@@ -15,9 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bench.render14 import render_issue14
 from bench.stats import Target, fmt_num, fmt_ratio, fmt_time, ratio, render_table
-
-EMBERSARC_FULL_SOLVE_S = 6.6        # issue 5: EmbersArc free-final-time SCvx, CVXPY + ECOS, K = 50, 15 iterations
 
 
 @dataclass
@@ -33,14 +34,18 @@ class Plan:
     free_running: bool = True
     coldproc: bool = True
     probes: bool = True
+    subproblem: bool = True
+    loop_study_cases: tuple = ("SCVxTime1", "LosslessTime2")
+    loop_study_reps: int = 3
     quick: bool = False
     notes: list = field(default_factory=list)
 
     @classmethod
     def quick_plan(cls) -> "Plan":
-        return cls(reps=5, scaling_Ks=(10, 30, 50), scaling_cases=("SCVxTime1",), scaling_reps=3,
+        return cls(reps=3, scaling_Ks=(10, 50), scaling_cases=("SCVxTime1",), scaling_reps=2,
                    baselines=(("param", "CLARABEL"),), baseline_cases=("SCVxTime1",), baseline_reps=2,
-                   free_running=False, quick=True)
+                   free_running=False, coldproc=False, loop_study_cases=("SCVxTime1",), loop_study_reps=2,
+                   quick=True)
 
 
 class Progress:
@@ -57,11 +62,14 @@ class Progress:
 # ================================================================================================ running
 def run(plan: Plan, progress) -> dict:
     from bench import machine
+    from bench.calibrate import BASELINE, calibration
     report = dict(machine=machine.describe(), git=machine.git_info(), plan=dict(plan.__dict__),
-                  started=time.strftime("%Y-%m-%d %H:%M:%S"))
+                  started=time.strftime("%Y-%m-%d %H:%M:%S"), baseline=dict(BASELINE))
     t_start = time.perf_counter()
+    cal = [calibration()]
     from bench.guidance import bench_case, bench_scaling
     report["guidance"] = [bench_case(c, plan.reps, progress=progress) for c in plan.cases]
+    cal.append(calibration())
     report["scaling"] = [r for c in plan.scaling_cases for r in bench_scaling(c, plan.scaling_Ks, plan.scaling_reps,
                                                                                progress)]
     if plan.baselines:
@@ -71,12 +79,22 @@ def run(plan: Plan, progress) -> dict:
                                for c in plan.baseline_cases]
     else:
         report["baselines"] = []
+    if plan.subproblem:
+        from bench.subproblem import study
+        report["subproblem"] = study("SCVxTime1", quick=plan.quick, progress=progress)
+    if plan.loop_study_cases:
+        from bench.solver_study import QUICK_VARIANTS, loop_settings_study
+        report["loop_study"] = [loop_settings_study(c, reps=plan.loop_study_reps, progress=progress,
+                                                    names=QUICK_VARIANTS if plan.quick else None)
+                                for c in plan.loop_study_cases]
     if plan.coldproc:
         from bench.coldproc import bench_coldproc
         report["coldproc"] = bench_coldproc(progress=progress)
     if plan.probes:
         from bench.probes import run_probes
         report["probes"] = run_probes(plan.quick, progress)
+    cal.append(calibration())
+    report["calibration"] = dict(samples_s=cal, median_s=float(np.median(cal)), baseline_s=BASELINE["calibration_s"])
     report["targets"] = [t.as_dict() for t in targets(report)]
     report["elapsed_s"] = time.perf_counter() - t_start
     return report
@@ -91,35 +109,84 @@ def _scal(report, case, K):
     return next((r for r in report.get("scaling", []) if r["case"] == case and r["K"] == K), None)
 
 
+def machine_factor(report: dict) -> float:
+    """This run's calibration over the baseline's (> 1: slower now); 1 when unknown."""
+    from bench.calibrate import machine_factor as mf
+    f = mf(report.get("calibration", {}).get("median_s", math.nan))
+    return f if math.isfinite(f) else 1.0
+
+
+def _cvxpy_speedup(report, case):
+    b = next((x for x in report.get("baselines", []) if x["case"] == case), None)
+    c = _guid(report, case)
+    if b is None or c is None or "cvxpy-param+clarabel" not in b["baselines"]:
+        return math.nan, ""
+    e = b["baselines"]["cvxpy-param+clarabel"]
+    n_ours = c["cold"]["iterations"]["median"]
+    n_tr = e["cold"]["iterations"]
+    full = e["cold"]["full_solve"]["median"]
+    note = "same run, side by side"
+    if n_tr and n_ours and n_tr != n_ours:
+        full = full * n_ours / n_tr
+        note = f"baseline scaled from {n_tr} replayed to {n_ours:.0f} of our iterations"
+    return ratio(full, c["cold"]["latency"]["median"]), note
+
+
 def targets(report: dict) -> list[Target]:
+    """The issue-14 targets: ratios of the 8c20c71 figures (:data:`bench.calibrate.BASELINE`), absolute ones
+    scaled by this run's machine factor (calibration now / then)."""
+    from bench.calibrate import BASELINE as B
+    f = machine_factor(report)
+    sc = f"x{f:.2f} machine factor"
     out = []
-    for c in report.get("guidance", []):
-        tag = f"{c['case']} K={c['K']}"
-        out.append(Target(f"cold full solve, median ({tag})", c["cold"]["latency"]["median"], 0.3, "<=", "s"))
-        out.append(Target(f"warm re-plan, median ({tag})", c["warm"]["latency"]["median"], 0.060, "<=", "s"))
-        out.append(Target(f"overhead (total-solver)/solver, cold ({tag})", c["cold"]["overhead"]["median"], 0.10,
-                          "<=", "", "solver = Clarabel's own time, setup re-count removed"))
-        out.append(Target(f"overhead (total-solver)/solver, warm ({tag})", c["warm"]["overhead"]["median"], 0.10,
-                          "<=", ""))
-    for b in report.get("baselines", []):
-        e = b["baselines"].get("cvxpy-param+clarabel")
-        c = _guid(report, b["case"])
-        if e is None or c is None:
+    rows = (("SCVxTime1", "cold", 0.30, B["scvx_time1_cold_s"]), ("SCVxTime1", "warm", 0.17, B["scvx_time1_warm_s"]),
+            ("LosslessTime2", "cold", 0.14, B["lossless_time2_cold_s"]),
+            ("LosslessTime2", "warm", None, 0.080 * B["issue_machine_factor"]))
+    for case, mode, r, base in rows:
+        c = _guid(report, case)
+        if c is None:
             continue
-        n_ours = c["cold"]["iterations"]["median"]
-        n_tr = e["cold"]["iterations"]
-        full = e["cold"]["full_solve"]["median"]
-        note = ""
-        if n_tr and n_ours and n_tr != n_ours:
-            full = full * n_ours / n_tr
-            note = f"baseline scaled from {n_tr} replayed to {n_ours:.0f} of our iterations"
-        out.append(Target(f"speed-up vs param CVXPY+Clarabel, full cold solve ({b['case']})",
-                          ratio(full, c["cold"]["latency"]["median"]), 20.0, ">=", "x", note))
-    s50 = _scal(report, "SCVxTime1", 50)
-    if s50:
-        out.append(Target("speed-up vs EmbersArc peer (6.6 s, K=50, CVXPY+ECOS), SCVxTime1 K=50",
-                          ratio(EMBERSARC_FULL_SOLVE_S, s50["summary"]["latency"]["median"]), 1.0, ">=", "x",
-                          "reference figure, not a target of issue 5"))
+        limit = (r * base if r is not None else base) * f
+        s = c[mode]
+        conv = s["statuses"].get("converged", 0) == s["n"]
+        what = f"{r:.2f}x of {base * 1e3:.0f} ms" if r is not None else "80 ms on the issue's machine"
+        # a fast answer that does not converge is no answer
+        out.append(Target(f"{case} K={c['K']} {mode}, median", s["latency"]["median"], limit, "<=", "s",
+                          f"{what}, {sc}" + ("" if conv else "; NOT all converged"), valid=conv))
+    c = _guid(report, "SCVxTime1")
+    if c is not None:
+        s = c["cold"]
+        per_ip = ratio(s["clarabel"]["median"], s["solver_iterations"]["median"])
+        out.append(Target("Clarabel per IP iteration, SCVxTime1 K=30 cold", per_ip,
+                          0.25 * B["clarabel_per_ip_iteration_s"] * f, "<=", "s",
+                          f"0.25x of {B['clarabel_per_ip_iteration_s'] * 1e3:.2f} ms, {sc}"))
+        tot = s["latency"]["median"]
+        out.append(Target("discretise + assemble + interface, share of a cold solve",
+                          ratio(tot - s["clarabel"]["median"], tot), 0.10, "<=", "",
+                          "(total - Clarabel) / total, SCVxTime1 cold"))
+        out.append(Target("discretisation, share of a cold solve", ratio(s["discretize"]["median"], tot), 0.05, "<=",
+                          "", "SCVxTime1 cold"))
+    sub = report.get("subproblem")
+    if sub:
+        out.append(Target("Clarabel per IP iteration / one LDL factorisation + solve",
+                          sub["breakdown"]["ip_over_ldl"], 3.0, "<=", "x",
+                          f"same subproblem, interleaved pairs; LDL by {sub['ldl']['method']}"))
+    sp_, note = _cvxpy_speedup(report, "SCVxTime1")
+    if math.isfinite(sp_):
+        out.append(Target("speed-up vs CVXPY + Clarabel, full cold solve (SCVxTime1)", sp_, 5.0, ">=", "x", note))
+    emb = report.get("embersarc")
+    if emb:
+        out.append(Target("speed-up vs CVXPY + ECOS rebuild loop (nondim, K=50)", emb.get("speedup", math.nan), 20.0,
+                          ">=", "x", emb.get("note", "")))
+    pr = report.get("probes", {})
+    cl = pr.get("closed_loop", {})
+    if cl.get("available"):
+        out.append(Target("closed-loop SIL real-time factor (deterministic, nominal flight)", cl["value"], 30.0 / f,
+                          ">=", "", f"30x, {sc}; ended by {cl.get('ended_by')}"))
+    mc = pr.get("montecarlo", {})
+    if mc.get("available"):
+        out.append(Target("Monte Carlo runs / min on 2 workers", mc["value"], 60.0 / f, ">=", "",
+                          f"60 / min, {sc}; {mc.get('runs')} runs"))
     return out
 
 
@@ -277,9 +344,15 @@ def render(report: dict) -> str:
                 rows.append([d["title"], f"{fmt_num(d['value'])} {d['unit']}", ""])
         out.append(render_table(["runtime probe", "value", "details"], rows, "\n6. Control tick, closed loop, plant"))
 
-    out.append(render_table(["target (issue 5)", "target", "measured", "verdict", "note"],
-                            [Target(**{k: t[k] for k in ("name", "measured", "limit", "op", "unit", "note")}).row()
-                             for t in report.get("targets", [])], "\n7. Targets"))
+    out.extend(render_issue14(report))
+    cal = report.get("calibration", {})
+    out.append(render_table(["target (issue 14)", "target", "measured", "verdict", "note"],
+                            [Target(**{k: t[k] for k in ("name", "measured", "limit", "op", "unit", "note",
+                                                         "valid")}).row()
+                             for t in report.get("targets", [])],
+                            f"\n12. Targets (issue 14; baseline {report.get('baseline', {}).get('commit')}; machine factor "
+                            f"{machine_factor(report):.2f} = calibration {fmt_time(cal.get('median_s'))} now / "
+                            f"{fmt_time(cal.get('baseline_s'))} then: absolute limits scaled by it, ratios not)"))
     out.append(f"\nbenchmark wall time {report.get('elapsed_s', float('nan')):.0f} s")
     return "\n".join(out)
 

@@ -28,10 +28,10 @@ def replan_inputs(res, K: int, elapsed_s: float = REPLAN_ELAPSED_S):
     return x_now, warm_start(res.t_s, res.X, res.U, elapsed_s, x_now, K)
 
 
-_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "\u00b5s": 1e-6, "ns": 1e-9}
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "\u00b5s": 1e-6, "ns": 1e-9}
 
 
-def _capture_stdout_fd(fn) -> str:
+def capture_stdout_fd(fn) -> str:
     """Run ``fn`` with file descriptor 1 redirected to a temporary file; return what was written."""
     import os
     import sys
@@ -58,13 +58,13 @@ def clarabel_setup_s(solver) -> float:
     if solver is None or not hasattr(solver, "print_timers"):
         return float("nan")
     try:
-        text = _capture_stdout_fd(solver.print_timers)   # the Rust side writes to fd 1 directly
+        text = capture_stdout_fd(solver.print_timers)   # the Rust side writes to fd 1 directly
     except Exception:   # API not there: leave the raw figure alone
         return float("nan")
     m = re.search(r"^setup\s*:\s*([0-9.eE+-]+)\s*([a-z\u00b5]+)", text, flags=re.M)
-    if not m or m.group(2) not in _UNITS:
+    if not m or m.group(2) not in TIME_UNITS:
         return float("nan")
-    return float(m.group(1)) * _UNITS[m.group(2)]
+    return float(m.group(1)) * TIME_UNITS[m.group(2)]
 
 
 def record(res, wall: float, setup_s: float = 0.0) -> dict:

@@ -13,9 +13,9 @@ Adding a measurement is one function here::
         ...
         return dict(value=median_s, unit="s", p95=..., packets=n)
 
-Registered: the flight-software control tick and the closed-loop SIL speed (both from one
-``ground_sim.sil.run_sil`` flight: 15 s in quick mode, the whole re-entry otherwise), and the plant-only
-throughput with fixed commands.
+Registered: the flight-software control tick and the closed-loop SIL speed (both from the deterministic
+nominal flight to touchdown, :mod:`bench.throughput`), Monte Carlo runs per minute on 2 workers, and the
+plant-only throughput with fixed commands.
 """
 from __future__ import annotations
 
@@ -89,21 +89,19 @@ _SIL: dict = {}
 
 
 def _sil_run(quick: bool):
-    """One SIL closed-loop flight (shared by the closed-loop and control-tick probes): 15 s of flight in quick
-    mode, otherwise the whole re-entry to the first plant event."""
+    """The deterministic nominal SIL flight to touchdown (``rlv sim --deterministic``), shared by the
+    closed-loop and control-tick probes: one flight in quick mode, otherwise the second of two (the first pays
+    the flight software's own guidance set-ups)."""
     if quick not in _SIL:
-        from ground_sim.sil import SilConfig, run_sil
-        t_max = 15.0 if quick else 200.0
-        t0 = time.perf_counter()
-        res = run_sil(SilConfig(t_max_s=t_max))
-        _SIL[quick] = (res, time.perf_counter() - t0, t_max)
+        from bench.throughput import sil_realtime
+        _SIL[quick] = sil_realtime(flights=1 if quick else 2)
     return _SIL[quick]
 
 
 @probe("control_tick", "Control tick (flight software control task, SIL run)",
        needs=("flight_sw.fsw:FlightSoftware", "ground_sim.sil:run_sil", "ground_sim.sil:SilConfig"))
 def control_tick(quick: bool) -> dict:
-    res, _wall, _ = _sil_run(quick)
+    _fig, res = _sil_run(quick)
     st = res.fsw.scheduler.stats()
     tasks = st["tasks"]
     c = tasks.get("control")
@@ -116,19 +114,26 @@ def control_tick(quick: bool) -> dict:
                 note="the scheduler's own task timers (mean / max, no per-tick distribution is kept)")
 
 
-@probe("closed_loop", "Closed-loop SIL simulation speed (plant + flight software + guidance)",
-       needs=("ground_sim.sil:run_sil", "ground_sim.sil:SilConfig"))
+@probe("closed_loop", "Closed-loop SIL, deterministic nominal flight (plant + flight software + guidance)",
+       needs=("ground_sim.sil:run_sil", "ground_sim.sil:SilConfig", "flight_sw.params:FswParams"))
 def closed_loop(quick: bool) -> dict:
-    res, wall, t_max = _sil_run(quick)
-    sim_s = float(res.plant.t_s)
-    tasks = res.fsw.scheduler.stats()["tasks"]
-    g = tasks.get("guidance", {})
-    g_total = float(g.get("mean_s", 0.0)) * int(g.get("runs", 0))
-    summ = res.summary
-    return dict(value=sim_s / wall, unit="sim s / wall s", sim_s=sim_s, wall_s=wall,
-                without_guidance=sim_s / max(wall - g_total, 1e-9), guidance_runs=int(g.get("runs", 0)),
-                guidance_wall_s=g_total, ended_by=summ.get("ended_by"), case=summ.get("case"), t_max_s=t_max,
+    fig, _res = _sil_run(quick)
+    from bench.throughput import per_tick_split
+    return dict(fig, per_tick=per_tick_split(fig),
                 note="guidance re-plans run in-line in simulated time; the initial cold plan is part of the wall")
+
+
+@probe("montecarlo", "Monte Carlo, closed loop, 2 local workers",
+       needs=("ground_sim.montecarlo.campaign:run_campaign",))
+def montecarlo(quick: bool) -> dict:
+    """A 12-run campaign on 2 workers; in quick mode (CI's two minutes) no campaign is run: the rate is
+    estimated from the SIL flight's wall time (two flights in parallel, no worker start-up), and says so."""
+    if quick:
+        fig, _res = _sil_run(quick)
+        raise NotAvailable(f"quick mode runs no campaign; estimate from the SIL flight: 2 workers x 60 s / "
+                           f"{fig['wall_s']:.1f} s = {120.0 / fig['wall_s']:.1f} runs/min if both cores were free")
+    from bench.throughput import montecarlo_rate
+    return montecarlo_rate(runs=12, workers=2)
 
 
 def _engine_first_state():

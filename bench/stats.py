@@ -83,19 +83,22 @@ def fmt_num(x, spec: str = ".3g") -> str:
 
 @dataclass
 class Target:
-    """One issue-5 target: ``measured op limit`` (op ``<=`` or ``>=``)."""
+    """One target: ``measured op limit`` (op ``<=`` or ``>=``)."""
     name: str
     measured: float
     limit: float
     op: str = "<="
     unit: str = "s"          # "s": times, "x": ratios, "": plain numbers
     note: str = ""
+    valid: bool = True       # False: the measurement does not count (e.g. the solves did not converge)
 
     @property
     def met(self) -> bool | None:
         m = float(self.measured) if self.measured is not None else NAN
         if not math.isfinite(m):
             return None
+        if not self.valid:
+            return False
         if self.op == "<=":
             return m <= self.limit
         if self.op == ">=":
@@ -118,7 +121,7 @@ class Target:
 
     def as_dict(self) -> dict:
         return dict(name=self.name, limit=self.limit, op=self.op, unit=self.unit, measured=self.measured,
-                    met=self.met, verdict=self.verdict, note=self.note)
+                    met=self.met, verdict=self.verdict, note=self.note, valid=self.valid)
 
 
 def render_table(headers, rows, title: str | None = None) -> str:

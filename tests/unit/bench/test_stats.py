@@ -67,28 +67,51 @@ def test_render_table_alignment():
     assert lines[4] == "longer     22"
 
 
-def _fake_case(case, cold_med, warm_med, it, ovh):
+def _fake_case(case, cold_med, warm_med, it, clar_frac=0.9, ip=100, warm_converged=True):
     lat = lambda m: dict(median=m, p95=m, max=m, n=5)    # noqa: E731
-    return dict(case=case, K=30, cold=dict(latency=lat(cold_med), overhead=dict(median=ovh),
-                                           iterations=dict(median=it)),
-                warm=dict(latency=lat(warm_med), overhead=dict(median=ovh), iterations=dict(median=3)))
+    med = lambda m: dict(median=m)                       # noqa: E731
+
+    def mode(m, n_it, converged=True):
+        return dict(latency=lat(m), n=5, statuses={"converged": 5} if converged else {"max-iterations": 5},
+                    iterations=med(n_it), clarabel=med(clar_frac * m), solver_iterations=med(ip),
+                    discretize=med(0.03 * m))
+    return dict(case=case, K=30, cold=mode(cold_med, it), warm=mode(warm_med, 3, warm_converged))
 
 
-def test_targets_from_a_synthetic_report():
+def test_issue14_targets_from_a_synthetic_report():
+    from bench.calibrate import BASELINE as B
     report = dict(
-        guidance=[_fake_case("SCVxTime1", 0.2, 0.05, 8, 0.05)],
+        calibration=dict(median_s=B["calibration_s"]),            # machine factor 1: limits as in the issue
+        guidance=[_fake_case("SCVxTime1", 0.25 * B["scvx_time1_cold_s"], 0.5 * B["scvx_time1_warm_s"], 4),
+                  _fake_case("LosslessTime2", 0.1, 0.01, 5, warm_converged=False)],
         baselines=[dict(case="SCVxTime1", K=30, baselines={
-            "cvxpy-param+clarabel": dict(cold=dict(full_solve=dict(median=2.0), iterations=10))})],
-        scaling=[dict(case="SCVxTime1", K=50, summary=dict(latency=dict(median=0.33)))])
+            "cvxpy-param+clarabel": dict(cold=dict(full_solve=dict(median=2.0), iterations=8))})],
+        subproblem=dict(breakdown=dict(ip=2e-3, ip_over_ldl=2.0), ldl=dict(total_s=1e-3, method="qdldl")))
     t = {x.name: x for x in targets(report)}
-    assert t["cold full solve, median (SCVxTime1 K=30)"].verdict == "met"
-    assert t["warm re-plan, median (SCVxTime1 K=30)"].verdict == "met"
-    assert t["overhead (total-solver)/solver, cold (SCVxTime1 K=30)"].verdict == "met"
-    sp = t["speed-up vs param CVXPY+Clarabel, full cold solve (SCVxTime1)"]
-    assert sp.measured == pytest.approx(2.0 * 8 / 10 / 0.2)    # baseline scaled to our 8 iterations
-    assert sp.verdict == "NOT met" and "scaled" in sp.note
-    peer = [x for x in t.values() if "EmbersArc" in x.name][0]
-    assert peer.measured == pytest.approx(6.6 / 0.33)
+    assert t["SCVxTime1 K=30 cold, median"].verdict == "met"          # 0.25x <= 0.30x
+    assert t["SCVxTime1 K=30 warm, median"].verdict == "NOT met"      # 0.5x > 0.17x
+    assert t["LosslessTime2 K=30 cold, median"].verdict == "met"
+    # fast but not converging is no answer
+    assert t["LosslessTime2 K=30 warm, median"].verdict == "NOT met"
+    assert "NOT all converged" in t["LosslessTime2 K=30 warm, median"].note
+    sp = t["speed-up vs CVXPY + Clarabel, full cold solve (SCVxTime1)"]
+    assert sp.measured == pytest.approx(2.0 * 4 / 8 / (0.25 * B["scvx_time1_cold_s"]))   # scaled to our 4 its
+    assert "scaled" in sp.note
+    assert t["Clarabel per IP iteration / one LDL factorisation + solve"].measured == pytest.approx(2.0)
+    assert t["discretisation, share of a cold solve"].measured == pytest.approx(0.03)
+    assert t["discretise + assemble + interface, share of a cold solve"].measured == pytest.approx(0.1)
+
+
+def test_machine_factor_scales_absolute_limits_only():
+    from bench.calibrate import BASELINE as B
+    base = dict(guidance=[_fake_case("SCVxTime1", 0.1, 0.01, 4)],
+                subproblem=dict(breakdown=dict(ip=2e-3, ip_over_ldl=2.0), ldl=dict(total_s=1e-3, method="qdldl")))
+    t1 = {x.name: x for x in targets(dict(base, calibration=dict(median_s=B["calibration_s"])))}
+    t2 = {x.name: x for x in targets(dict(base, calibration=dict(median_s=2 * B["calibration_s"])))}
+    name = "SCVxTime1 K=30 cold, median"
+    assert t2[name].limit == pytest.approx(2 * t1[name].limit)        # a 2x slower machine: 2x the time
+    r = "Clarabel per IP iteration / one LDL factorisation + solve"
+    assert t2[r].limit == t1[r].limit                                 # same-run ratios are not scaled
 
 
 def test_json_sanitising():
