@@ -3,8 +3,8 @@
 Made from the files of the ``--out`` folder (so the same page serves an in-process and an HIL flight): the
 summary, the landing criteria met or not, the plots (embedded), the mode timeline and the flight-software events,
 the plans, and the manifest.  The landing goal is the command's (``rlv sim``: 10 m, 2 m/s, passed in by the
-caller); tilt and rate at touchdown are judged against the Monte Carlo success criteria
-(:class:`ground_sim.montecarlo.dispersions.Criteria`, the shipped defaults).
+caller); tilt and rate at touchdown are judged against the Monte Carlo success criteria (``[criteria]`` of the
+shipped ``ground_sim/data/dispersions_default.toml``).
 """
 from __future__ import annotations
 
@@ -47,9 +47,9 @@ def _last_rate_deg_s(out: Path):
 def flight_criteria(summary: dict, goal: dict, rate_deg_s=None, crit=None) -> list[Criterion]:
     """The criteria of one flight: touchdown, the command's landing ``goal`` (``lateral_error_m``,
     ``final_speed_m_s``), tilt and rate at touchdown (``crit``: Monte Carlo criteria), final mode."""
-    if crit is None:
-        from ground_sim.montecarlo.dispersions import Criteria
-        crit = Criteria()
+    if crit is None:                  # the shipped campaign criteria (ground_sim/data/dispersions_default.toml)
+        from ground_sim.montecarlo.dispersions import load_campaign_file
+        crit = load_campaign_file().criteria
     td = summary.get("ended_by") == "touchdown"
     return [
         Criterion("touched down", summary.get("ended_by"), "touchdown", ok=td),
@@ -161,7 +161,7 @@ def write_sim_report(out: Path, summary: dict, goal: dict, manifest: dict | None
         secs.append(section("scheduler", "Scheduler", kv_table(ev["scheduler"])))
     secs.append(manifest_section(out, manifest))
     title = f"rlv sim: {summary.get('case')} flight report"
-    sub = f"{summary.get('ended_by')} -- {summary.get('end_reason')}"
+    sub = f"{summary.get('ended_by')} -- {summary.get('end_reason') or ''}"
     path = out / "report.html"
     path.write_text(page(title, sub, secs))
     return path
@@ -225,6 +225,19 @@ def write_hil_report(out: Path, report: dict, goal: dict, manifest: dict | None 
     secs.append(_events_section(m.get("transitions") or (fsw.get("fsw") or {}).get("transitions") or [],
                                 fsw.get("events") or [], m.get("touchdown_time_s") or fsw.get("mission_time_s")))
     secs.append(section("link", "Link and timing", body))
+    g = report.get("ground")
+    if g:
+        cmds = [(c.get("token"), c.get("code"), c.get("sent_s"), c.get("status") or "no ack", c.get("rtt_ms"))
+                for c in g.get("commands") or []]
+        secs.append(section("ground", "Ground station",
+                            table([("telemetry packets received", g.get("telemetry_received")),
+                                   ("rejected / lost", f"{(g.get('link') or {}).get('rejected_total')} / "
+                                                       f"{(g.get('link') or {}).get('lost')}"),
+                                   ("commands sent / acknowledged / accepted",
+                                    f"{g.get('commands_sent')} / {g.get('commands_acknowledged')} / "
+                                    f"{g.get('commands_accepted')}")], ("quantity", "value"))
+                            + (table(cmds, ("token", "command", "sent [s]", "ack", "round trip [ms]")) if cmds
+                               else "<p>No ground command was sent.</p>")))
     cmp_ = report.get("comparison")
     if cmp_:
         rows = [(k, v, (cmp_.get("tolerances") or {}).get(k)) for k, v in (cmp_.get("differences") or {}).items()]
@@ -235,5 +248,5 @@ def write_hil_report(out: Path, report: dict, goal: dict, manifest: dict | None 
     secs.append(manifest_section(out, manifest))
     path = out / "report.html"
     path.write_text(page(f"rlv hil run: {m.get('case')} flight report",
-                         f"{m.get('ended_by')} -- {m.get('end_reason')}", secs))
+                         f"{m.get('ended_by')} -- {m.get('end_reason') or ''}", secs))
     return path

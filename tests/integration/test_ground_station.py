@@ -107,4 +107,5 @@ def test_live_page_updates_and_commands_round_trip(tmp_path):
     assert rows[-1]["mode"] == 4                                          # Mode.SAFE in the recorded stream
     acks = [json.loads(line) for line in (out / "ground_commands.jsonl").read_text().splitlines()]
     assert sum("ack" in a for a in acks) == 2 and sum("command" in a for a in acks) == 2
-    assert (out / "report.html").stat().st_size > 0 and "ground station:" in stderr
+    page = (out / "report.html").read_text()
+    assert 'id="ground"' in page and "https://" not in page and "ground station:" in stderr

@@ -130,3 +130,36 @@ def test_campaign_report_from_a_real_campaign(tmp_path, capsys):
     assert sum(r.startswith("data:image/png;base64,") for r in doc.refs) == 2
     summary = json.loads((out / "summary.json").read_text())
     assert write_campaign_report(out, summary) == out / "report.html"
+
+
+def test_hil_report_draws_the_plots_from_the_node_files(tmp_path):
+    from flight_sw.telemetry import COLUMNS
+    from ground_sim.plant.plant import TELEMETRY_COLUMNS
+    from ground_sim.plots.flight import FLIGHT_PLOTS
+    from ground_sim.report import write_hil_report
+    out = tmp_path / "hil"
+    out.mkdir()
+    t = np.linspace(0.0, 10.0, 11)
+    truth = np.zeros((t.size, len(TELEMETRY_COLUMNS)))
+    truth[:, 0], truth[:, TELEMETRY_COLUMNS.index("r_x_m")] = t, 1000.0 - 90.0 * t
+    truth[:, TELEMETRY_COLUMNS.index("q4")] = 1.0
+    tel = np.zeros((t.size, len(COLUMNS)))
+    tel[:, 0], tel[:, COLUMNS.index("ref_r_x_m")] = t, 1000.0 - 90.0 * t
+    for name, arr, cols in (("truth.csv", truth, TELEMETRY_COLUMNS), ("fsw_telemetry.csv", tel, COLUMNS)):
+        np.savetxt(out / name, arr, delimiter=",", header=",".join(cols), comments="")
+    (out / "fsw_summary.json").write_text(json.dumps({"case": "LosslessTime2", "events": [], "fsw": {
+        "transitions": [{"t_s": 0.0, "from": "entry", "to": "powered_descent", "reason": "plan"}]}}))
+    report = {"profile": "none", "metrics": {"case": "LosslessTime2", "ended_by": "time_limit", "final_mode":
+                                             "powered_descent", "lateral_error_m": 80.0, "final_speed_m_s": 90.0},
+              "link": {"fsw_rx": {"accepted_total": 10, "lost": 0, "rejected_total": 0, "rejected": {}}},
+              "ground": {"telemetry_received": 11, "commands_sent": 1, "commands_acknowledged": 1,
+                         "commands_accepted": 1, "link": {"rejected_total": 0, "lost": 0},
+                         "commands": [{"token": 1, "code": "PING", "sent_s": 1.0, "status": "ACCEPTED",
+                                       "rtt_ms": 0.7}]}}
+    doc = assert_self_contained(write_hil_report(out, report, GOAL))
+    assert FLIGHT_SECTIONS | {"link", "ground"} <= doc.ids
+    for name in FLIGHT_PLOTS:
+        assert (out / f"{name}.png").stat().st_size > 0
+    assert sum(r.startswith("data:image/png;base64,") for r in doc.refs) == len(FLIGHT_PLOTS)
+    text = " ".join(doc.text)
+    assert "landing goal NOT met" in text and "PING" in text and "in this folder" in text
