@@ -33,41 +33,21 @@ from flight_sw.params import FswParams, load_fsw
 from flight_sw.plan_store import PlanStore
 from flight_sw.scheduler import Scheduler
 from gnc.config import load_environment, load_vehicle
-from gnc.control.controller import S_M, S_Q, S_R, S_T, S_V, S_VALID, Controller
+from gnc.control.controller import Controller
+from gnc.control.layout import (CMD_ACT, CMD_FIN, CMD_GY, CMD_GZ, CMD_TVAC, NCMD, RF_R, RF_V, S_M, S_Q, S_R, S_T,
+                                S_V, S_VALID, S_X, S_X_END, T_ANG, T_FLAGS, T_MACH, T_PRIM, T_Q, T_TCMD, T_TREF)
 from gnc.control.params import load_control, load_gains
-from gnc.control.reference import RF_R, RF_V
 from gnc.interfaces import ActuatorCommand, SensorData
 
-__all__ = ["FlightSoftware", "make_guidance"]
-
-
-def make_guidance(case: str, nodes: int, aero_aware: bool, scenario=None, vehicle=None, env=None,
-                  throttle_floor: bool = False):
-    """Guidance problem + SCvx solver of the flight (``aero_aware``: Eq. 31 drag coefficient per node;
-    ``throttle_floor``: plans respect the engine's deep-throttle floor, :attr:`gnc.config.Guidance.throttle_floor`).
-
-    ``scenario``: a :class:`gnc.config.Scenario` (default: the shipped Table 2 file)."""
-    import dataclasses
-
-    from gnc import config
-    from gnc.guidance.cases import get_case
-    from gnc.guidance.problem import GuidanceProblem
-    from gnc.guidance.scvx import SCvxGuidance
-    settings = dataclasses.replace(config.load_guidance(), throttle_floor=bool(throttle_floor))
-    problem = GuidanceProblem(vehicle or config.load_vehicle(), env or config.load_environment(),
-                              scenario or config.load_scenario(), settings, get_case(case), int(nodes))
-    solver = SCvxGuidance(problem)
-    if aero_aware:
-        from gnc.guidance.aero_aware import cax_from_drag_table
-        solver.cax_function = cax_from_drag_table(problem)
-    return problem, solver
+__all__ = ["FlightSoftware"]
 
 
 class FlightSoftware:
     """All flight-software objects of one vehicle (module docstring)."""
 
     def __init__(self, params: FswParams | None = None, control=None, gains=None, vehicle=None, env=None,
-                 solver=None, clock: Callable[[], float] = time.perf_counter, fallback_solver=None):
+                 solver=None, clock: Callable[[], float] = time.perf_counter, fallback_solver=None,
+                 guidance_factory: Callable | None = None):
         self.params = params or load_fsw()
         self.control = control or load_control()
         self.gains = gains or load_gains(control=self.control)
@@ -75,8 +55,9 @@ class FlightSoftware:
         self.env = env or load_environment()
         p = self.params
         g = p.guidance
+        self._guidance_factory = guidance_factory or self._same_problem_guidance
         if solver is None:
-            _problem, solver = make_guidance(g.case, g.nodes, g.aero_aware, throttle_floor=g.throttle_floor)
+            solver = self._guidance_factory(g.case, g.nodes)
         self.solver = solver
         self.problem = solver.problem
         sp = p.scheduler
@@ -89,7 +70,7 @@ class FlightSoftware:
         self._fallback_solver = fallback_solver     # built on first need (initial plan rejected) if None
         self.fallback_requests = 0
         self.guidance_from_last_good = 0              # requests made from the last good sample (this one lost)
-        self.modes = ModeManager(self.control.terminal.enabled, self.control.terminal.altitude_m)
+        self.modes = ModeManager(self.control.terminal)
         self.telemetry = tm.Telemetry(p.telemetry.capacity)
         self.scheduler = Scheduler(sp.base_rate_hz, clock)
         gdiv = sp.divisor("guidance")
@@ -104,7 +85,7 @@ class FlightSoftware:
         self._at_rest_s = 0.0
         self.faults: Counter = Counter()
         # command state
-        self._cmd = np.zeros(7)
+        self._cmd = np.zeros(NCMD)
         self._cmd_obj = ActuatorCommand(0.0, 0.0)
         self._sat_accum = 0
         self._safe_a = np.zeros(3)
@@ -129,11 +110,11 @@ class FlightSoftware:
             self.faults["start-without-valid-sensor"] += 1
             return
         g = self.params.guidance
-        info = self.worker.request(self.t_s, self._good[1:15], latency_s=g.initial_latency_s,
+        info = self.worker.request(self.t_s, self._good[S_X:S_X_END], latency_s=g.initial_latency_s,
                                    budget_s=g.initial_budget_s)
-        self._note_guidance(info)
+        self.note_guidance(info)
         if info is not None and not info.accepted and g.fallback_case:
-            fb = self._fallback_request(self._good[1:15])
+            fb = self._fallback_request(self._good[S_X:S_X_END])
             if fb is not None:
                 if not fb.accepted:
                     fb.reason = f"{info.reason}; fallback {g.fallback_case}: {fb.reason}"
@@ -150,10 +131,7 @@ class FlightSoftware:
         self.fallback_requests += 1
         try:
             if self._fallback_solver is None:
-                pr = self.problem
-                self._fallback_solver = make_guidance(g.fallback_case, pr.K, g.aero_aware, scenario=pr.scenario,
-                                                      vehicle=pr.vehicle, env=pr.env,
-                                                      throttle_floor=pr.settings.throttle_floor)[1]
+                self._fallback_solver = self._guidance_factory(g.fallback_case, self.problem.K)
             worker = GuidanceWorker(self._fallback_solver, g, self.params.scheduler.guidance_budget_s, self.store,
                                     self.clock)
             info = worker.request(self.t_s, x_now, latency_s=g.initial_latency_s, budget_s=g.initial_budget_s)
@@ -162,8 +140,19 @@ class FlightSoftware:
             return None
         if info is not None:
             self.events.append({"t_s": info.request_t_s, "event": "fallback-guidance", "case": g.fallback_case})
-            self._note_guidance(info)
+            self.note_guidance(info)
         return info
+
+    def _same_problem_guidance(self, case: str, nodes: int):
+        """A solver for ``case`` on this flight's vehicle, environment and scenario (when no factory is given;
+        without a solver yet: the shipped files)."""
+        from flight_sw.assembly import build_guidance
+        g = self.params.guidance
+        pr = getattr(self, "problem", None)
+        if pr is None:
+            return build_guidance(case, nodes, g.aero_aware, throttle_floor=g.throttle_floor)[1]
+        return build_guidance(case, nodes, g.aero_aware, pr.scenario, pr.vehicle, pr.env,
+                              throttle_floor=pr.settings.throttle_floor)[1]
 
     def step(self, sensor) -> ActuatorCommand:
         """One base tick: run the due tasks on ``sensor``; return the actuator command of this tick."""
@@ -234,7 +223,7 @@ class FlightSoftware:
         cmd = self._cmd
         if not ok:
             if mode == Mode.SAFE or not self._have_good:
-                cmd[1:] = 0.0               # no usable data: centre the actuators, keep the thrust
+                cmd[CMD_ACT:] = 0.0         # no usable data: centre the actuators, keep the thrust
             # else: hold the last command (integrators frozen)
         else:
             if mode == Mode.POWERED_DESCENT:
@@ -253,10 +242,11 @@ class FlightSoftware:
             if out is not None:
                 if np.all(np.isfinite(out)):
                     cmd[:] = out
-                    self._sat_accum |= int(ctl.tel[15])
+                    self._sat_accum |= int(ctl.tel[T_FLAGS])
                 else:
                     self.faults["control-nonfinite"] += 1
-        self._cmd_obj = ActuatorCommand(t, max(0.0, cmd[0]), cmd[1], cmd[2], (cmd[3], cmd[4], cmd[5], cmd[6]))
+        self._cmd_obj = ActuatorCommand(t, max(0.0, cmd[CMD_TVAC]), cmd[CMD_GY], cmd[CMD_GZ],
+                                        (cmd[CMD_FIN], cmd[CMD_FIN + 1], cmd[CMD_FIN + 2], cmd[CMD_FIN + 3]))
 
     def _landed(self, ok: bool, s) -> bool:
         """Landed: at rest (``|v| <= landed_speed_m_s``) with the navigated altitude at most
@@ -296,10 +286,12 @@ class FlightSoftware:
                 return
             t = float(self._good[S_T])
             self.guidance_from_last_good += 1
-        info = self.worker.request(t, self._good[1:15])
-        self._note_guidance(info)
+        info = self.worker.request(t, self._good[S_X:S_X_END])
+        self.note_guidance(info)
 
-    def _note_guidance(self, info) -> None:
+    def note_guidance(self, info) -> None:
+        """Record a guidance result (:class:`flight_sw.guidance_task.PlanInfo`, or None) in :attr:`events`:
+        the hook an asynchronous worker calls when its result comes back."""
         if info is None:
             return
         self.events.append({"t_s": info.request_t_s, "event": "plan-accepted" if info.accepted else "plan-rejected",
@@ -314,22 +306,22 @@ class FlightSoftware:
         tel = ctl.tel
         row[I["t_s"]] = t
         row[I["mode"]] = float(self.modes.mode)
-        row[I["m_kg"]:I["omega_z_rad_s"] + 1] = s[1:15]
+        row[I["m_kg"]:I["omega_z_rad_s"] + 1] = s[S_X:S_X_END]
         if self.modes.mode == Mode.POWERED_DESCENT:
             row[I["ref_r_x_m"]:I["ref_r_x_m"] + 3] = ctl.ref[RF_R:RF_R + 3]
             row[I["ref_v_x_m_s"]:I["ref_v_x_m_s"] + 3] = ctl.ref[RF_V:RF_V + 3]
         else:
             row[I["ref_r_x_m"]:I["ref_v_z_m_s"] + 1] = np.nan
-        row[I["theta_rad"]:I["err_yaw_rad"] + 1] = tel[0:6]
-        row[I["thrust_ref_net_n"]] = tel[6]
-        row[I["thrust_cmd_net_n"]] = tel[7]
-        row[I["thrust_cmd_vac_n"]] = self._cmd[0]
-        row[I["gimbal_y_rad"]:I["fin4_rad"] + 1] = self._cmd[1:7]
+        row[I["theta_rad"]:I["err_yaw_rad"] + 1] = tel[T_ANG:T_ANG + 6]
+        row[I["thrust_ref_net_n"]] = tel[T_TREF]
+        row[I["thrust_cmd_net_n"]] = tel[T_TCMD]
+        row[I["thrust_cmd_vac_n"]] = self._cmd[CMD_TVAC]
+        row[I["gimbal_y_rad"]:I["fin4_rad"] + 1] = self._cmd[CMD_ACT:NCMD]
         row[I["sat_flags"]] = self._sat_accum
         self._sat_accum = 0
-        row[I["tvc_primary"]] = tel[16]
-        row[I["q_pa"]] = tel[17]
-        row[I["mach"]] = tel[18]
+        row[I["tvc_primary"]] = tel[T_PRIM]
+        row[I["q_pa"]] = tel[T_Q]
+        row[I["mach"]] = tel[T_MACH]
         row[I["t_go_s"]] = ctl.t_go_s if self.modes.mode == Mode.TERMINAL else np.nan
         li = self.worker.last_info
         row[I["guidance_status"]] = tm.GUID_NONE if li is None else (tm.GUID_ACCEPTED if li.accepted else tm.GUID_REJECTED)

@@ -52,11 +52,19 @@ class Transition:
 
 
 class ModeManager:
-    def __init__(self, terminal_enabled: bool = True, terminal_altitude_m: float = 2000.0):
+    """The mode state machine (module docstring).
+
+    Parameters
+    ----------
+    terminal : the terminal-phase parameters (:class:`gnc.control.params.Terminal`, ``control.toml``): whether
+        the phase exists (``enabled``) and its altitude (``altitude_m``), below which a lost plan hands over to it
+    """
+
+    def __init__(self, terminal):
         self.mode = Mode.ENTRY
         self.transitions: list[Transition] = []
-        self.terminal_enabled = terminal_enabled
-        self.terminal_altitude_m = terminal_altitude_m
+        self.terminal_enabled = bool(terminal.enabled)
+        self.terminal_altitude_m = float(terminal.altitude_m)
         self.safe_reason = ""
 
     def to(self, t_s: float, mode: Mode, reason: str) -> Mode:

@@ -9,20 +9,16 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from gnc.config import ConfigError, build, data_path, load_table
+from gnc.config import data_path, load_table, require
 
 __all__ = ["SchedulerParams", "GuidanceParams", "AcceptanceParams", "SensorParams", "ModeParams",
            "TelemetryParams", "FswParams", "load_fsw", "fsw_path"]
 
 
-def _require(cond: bool, msg: str):
-    if not cond:
-        raise ConfigError(msg)
-
 
 def _divisor(base_hz: float, rate_hz: float, what: str) -> int:
     n = base_hz / rate_hz
-    _require(n >= 1 - 1e-9 and abs(n - round(n)) < 1e-9,
+    require(n >= 1 - 1e-9 and abs(n - round(n)) < 1e-9,
              f"{what}: {rate_hz:g} Hz is not the base rate {base_hz:g} Hz divided by a whole number")
     return int(round(n))
 
@@ -39,12 +35,12 @@ class SchedulerParams:
     guidance_budget_s: float = 3.0       # wall-clock budget of one guidance solve (SCvx is stopped there)
 
     def validate(self):
-        _require(self.base_rate_hz > 0 and math.isfinite(self.base_rate_hz), "base_rate_hz: must be > 0")
+        require(self.base_rate_hz > 0 and math.isfinite(self.base_rate_hz), "base_rate_hz: must be > 0")
         for name in ("control_rate_hz", "telemetry_rate_hz", "guidance_rate_hz"):
-            _require(getattr(self, name) > 0, f"{name}: must be > 0")
+            require(getattr(self, name) > 0, f"{name}: must be > 0")
             _divisor(self.base_rate_hz, getattr(self, name), name)
         for name in ("control_budget_s", "telemetry_budget_s", "guidance_budget_s"):
-            _require(getattr(self, name) > 0, f"{name}: must be > 0")
+            require(getattr(self, name) > 0, f"{name}: must be > 0")
 
     @property
     def tick_s(self) -> float:
@@ -73,36 +69,36 @@ class GuidanceParams:
     entry_timeout_s: float = 12.0        # no plan this long after the start: safe mode
     # backup guidance of the initial plan: when the first plan of `case` is rejected (there is no previous
     # plan to keep), the same request is solved once with this case ("" = none: straight to safe mode)
-    fallback_case: str = ""
+    fallback_case: str = "LosslessTime1"
     # On-board tuning of the state-triggered AoA constraint (Eq. 10) for the fin-stabilised vehicle; 0 keeps
     # the scenario's value (the paper's Q_max = 40 kPa, alpha_max = 5 deg)
-    stc_q_max_pa: float = 0.0
-    stc_alpha_max_deg: float = 0.0
+    stc_q_max_pa: float = 3000.0
+    stc_alpha_max_deg: float = 5.0
     # plans respect the engine's deep-throttle floor (gnc.config.Guidance.throttle_floor): the plant cannot
     # fly the paper's T_min = 0 coasts with the engine lit, and the plan's mass would be optimistic
     throttle_floor: bool = False
 
     def validate(self):
-        _require(self.nodes >= 3, "nodes: must be >= 3")
-        _require(self.budget_mode in ("wall", "iterations"),
+        require(self.nodes >= 3, "nodes: must be >= 3")
+        require(self.budget_mode in ("wall", "iterations"),
                  f"budget_mode: expected 'wall' or 'iterations', got {self.budget_mode!r}")
-        _require(self.budget_mode == "wall" or self.latency == "worst_case",
+        require(self.budget_mode == "wall" or self.latency == "worst_case",
                  "budget_mode = 'iterations' needs latency = 'worst_case' (a measured latency is not deterministic)")
-        _require(self.latency in ("worst_case", "measured"),
+        require(self.latency in ("worst_case", "measured"),
                  f"latency: expected 'worst_case' or 'measured', got {self.latency!r}")
-        _require(self.worst_case_latency_s > 0, "worst_case_latency_s: must be > 0")
-        _require(self.initial_latency_s >= 0, "initial_latency_s: must be >= 0")
-        _require(self.initial_budget_s > 0, "initial_budget_s: must be > 0")
-        _require(self.no_replan_last_s >= 0, "no_replan_last_s: must be >= 0")
-        _require(self.entry_timeout_s > 0, "entry_timeout_s: must be > 0")
+        require(self.worst_case_latency_s > 0, "worst_case_latency_s: must be > 0")
+        require(self.initial_latency_s >= 0, "initial_latency_s: must be >= 0")
+        require(self.initial_budget_s > 0, "initial_budget_s: must be > 0")
+        require(self.no_replan_last_s >= 0, "no_replan_last_s: must be >= 0")
+        require(self.entry_timeout_s > 0, "entry_timeout_s: must be > 0")
         if self.fallback_case:
             from gnc.guidance.cases import get_case
             try:
                 get_case(self.fallback_case)
             except ValueError as exc:
-                _require(False, f"fallback_case: {exc}")
-        _require(self.stc_q_max_pa >= 0, "stc_q_max_pa: must be >= 0 (0: the scenario's value)")
-        _require(0 <= self.stc_alpha_max_deg < 180, "stc_alpha_max_deg: must be in [0, 180) (0: the scenario's)")
+                require(False, f"fallback_case: {exc}")
+        require(self.stc_q_max_pa >= 0, "stc_q_max_pa: must be >= 0 (0: the scenario's value)")
+        require(0 <= self.stc_alpha_max_deg < 180, "stc_alpha_max_deg: must be in [0, 180) (0: the scenario's)")
 
     def tuned_scenario(self, scenario):
         """The scenario with the on-board STC overrides applied."""
@@ -134,7 +130,7 @@ class AcceptanceParams:
 
     def validate(self):
         for f in self.__dataclass_fields__:
-            _require(getattr(self, f) >= 0, f"{f}: must be >= 0")
+            require(getattr(self, f) >= 0, f"{f}: must be >= 0")
 
     def tolerance(self, key: str) -> float:
         return {"mass": self.mass_kg, "glide_slope": self.glide_slope_m, "tilt": self.tilt_rad,
@@ -149,8 +145,8 @@ class SensorParams:
     max_age_s: float = 0.05              # a sample older than this (FSW clock - sample time) is stale
 
     def validate(self):
-        _require(self.stale_limit_ticks >= 0, "stale_limit_ticks: must be >= 0")
-        _require(self.max_age_s > 0, "max_age_s: must be > 0")
+        require(self.stale_limit_ticks >= 0, "stale_limit_ticks: must be >= 0")
+        require(self.max_age_s > 0, "max_age_s: must be > 0")
 
 
 @dataclass(frozen=True)
@@ -163,11 +159,11 @@ class ModeParams:
     safe_speed_gain_per_s: float = 0.5
 
     def validate(self):
-        _require(self.touchdown_altitude_m >= 0, "touchdown_altitude_m: must be >= 0")
-        _require(self.landed_speed_m_s > 0, "landed_speed_m_s: must be > 0")
-        _require(self.landed_confirm_s >= 0, "landed_confirm_s: must be >= 0")
-        _require(self.plan_grace_s >= 0, "plan_grace_s: must be >= 0")
-        _require(self.safe_descent_speed_m_s >= 0 and self.safe_speed_gain_per_s > 0,
+        require(self.touchdown_altitude_m >= 0, "touchdown_altitude_m: must be >= 0")
+        require(self.landed_speed_m_s > 0, "landed_speed_m_s: must be > 0")
+        require(self.landed_confirm_s >= 0, "landed_confirm_s: must be >= 0")
+        require(self.plan_grace_s >= 0, "plan_grace_s: must be >= 0")
+        require(self.safe_descent_speed_m_s >= 0 and self.safe_speed_gain_per_s > 0,
                  "safe_descent_speed_m_s >= 0 and safe_speed_gain_per_s > 0 required")
 
 
@@ -176,7 +172,7 @@ class TelemetryParams:
     capacity: int = 20000                # records preallocated (20000 at 10 Hz = 2000 s)
 
     def validate(self):
-        _require(self.capacity >= 1, "capacity: must be >= 1")
+        require(self.capacity >= 1, "capacity: must be >= 1")
 
 
 @dataclass(frozen=True)
@@ -191,13 +187,13 @@ class FswParams:
     def validate(self):
         s = self.scheduler
         g = self.guidance
-        _require(s.control_rate_hz == s.base_rate_hz,
+        require(s.control_rate_hz == s.base_rate_hz,
                  "scheduler.control_rate_hz: the control task runs on every base tick (set both equal)")
         if g.latency == "worst_case":
-            _require(s.guidance_budget_s <= g.worst_case_latency_s,
+            require(s.guidance_budget_s <= g.worst_case_latency_s,
                      f"scheduler.guidance_budget_s ({s.guidance_budget_s:g} s) must not exceed "
                      f"guidance.worst_case_latency_s ({g.worst_case_latency_s:g} s)")
-        _require(g.worst_case_latency_s < 1.0 / s.guidance_rate_hz,
+        require(g.worst_case_latency_s < 1.0 / s.guidance_rate_hz,
                  "guidance.worst_case_latency_s: must be shorter than the guidance period")
 
     def deterministic(self) -> "FswParams":

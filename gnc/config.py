@@ -19,7 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 __all__ = [
-    "ConfigError", "build", "read_toml", "data_path", "load_table",
+    "ConfigError", "build", "read_toml", "data_path", "load_table", "require", "defaults_disagreeing",
     "MassProps", "Engine", "Geometry", "Aero", "Limits", "Vehicle",
     "Environment", "BoundaryState", "Scenario", "Weights", "Guidance",
     "load_vehicle", "load_environment", "load_scenario", "load_guidance",
@@ -129,9 +129,14 @@ def load_table(cls, path, section: str, extra_ok=()):
         raise ConfigError(f"{path}: {exc}") from None
 
 
-def _require(cond: bool, msg: str):
+def require(cond: bool, msg: str) -> None:
+    """Raise :class:`ConfigError` with ``msg`` (``"field: what is wrong"``) unless ``cond``: the one check
+    helper of every ``validate`` in the project."""
     if not cond:
         raise ConfigError(msg)
+
+
+_require = require
 
 
 # ----------------------------------------------------------------------------------------------- vehicle
@@ -378,3 +383,29 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
 
 def load_guidance(path: str | Path | None = None) -> Guidance:
     return load_table(Guidance, path or data_path("guidance.toml"), "guidance")
+
+
+def defaults_disagreeing(cls, table: Mapping[str, Any], where: str = "") -> list[str]:
+    """Where the dataclass ``cls`` (nested dataclasses included) and a TOML table give a parameter two values:
+    ``"path: default D, file F"`` for every field with a default that differs from the table's value, and
+    ``"path: required but absent"`` for a required field the table lacks.  Empty: one source of truth."""
+    out = []
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        path = f"{where}.{f.name}" if where else f.name
+        t = hints[f.name]
+        if dataclasses.is_dataclass(t):
+            out += defaults_disagreeing(t, table.get(f.name, {}), path)
+            continue
+        has_default = f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+        if f.name not in table:
+            if not has_default:
+                out.append(f"{path}: required but absent")
+            continue
+        if not has_default:
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        value = _coerce(table[f.name], t, path)
+        if value != default:
+            out.append(f"{path}: default {default!r}, file {value!r}")
+    return out

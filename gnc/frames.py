@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["dcm_IB", "dcm_IB_into", "quat_mul", "quat_from_axis_angle", "quat_from_dcm_IB", "tilt_angle", "skew"]
+__all__ = ["dcm_IB", "dcm_IB_into", "dcm_IB_elements", "engine_first_attitude", "quat_mul", "quat_from_axis_angle", "quat_from_dcm_IB", "tilt_angle", "skew"]
 
 
 @njit(cache=True)
@@ -45,18 +45,22 @@ def dcm_IB(q):
 
 
 @njit(cache=True)
+def dcm_IB_elements(q):
+    """The nine elements ``(C00, C01, C02, C10, ..., C22)`` of :func:`dcm_IB`, row-major, as a tuple (the
+    allocation-free form the control kernels use)."""
+    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
+    return (1.0 - 2.0 * (q2 * q2 + q3 * q3), 2.0 * (q1 * q2 - q3 * q4), 2.0 * (q1 * q3 + q2 * q4),
+            2.0 * (q1 * q2 + q3 * q4), 1.0 - 2.0 * (q1 * q1 + q3 * q3), 2.0 * (q2 * q3 - q1 * q4),
+            2.0 * (q1 * q3 - q2 * q4), 2.0 * (q2 * q3 + q1 * q4), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
+
+
+@njit(cache=True)
 def dcm_IB_into(q, C):
     """:func:`dcm_IB` written into the preallocated 3x3 ``C`` (hot paths)."""
-    q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
-    C[0, 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
-    C[0, 1] = 2.0 * (q1 * q2 - q3 * q4)
-    C[0, 2] = 2.0 * (q1 * q3 + q2 * q4)
-    C[1, 0] = 2.0 * (q1 * q2 + q3 * q4)
-    C[1, 1] = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
-    C[1, 2] = 2.0 * (q2 * q3 - q1 * q4)
-    C[2, 0] = 2.0 * (q1 * q3 - q2 * q4)
-    C[2, 1] = 2.0 * (q2 * q3 + q1 * q4)
-    C[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    e = dcm_IB_elements(q)
+    for i in range(3):
+        for j in range(3):
+            C[i, j] = e[3 * i + j]
 
 
 @njit(cache=True)
@@ -100,6 +104,37 @@ def quat_from_dcm_IB(C: np.ndarray) -> np.ndarray:
     if q[3] < 0.0:
         q = -q
     return q / np.linalg.norm(q)
+
+
+def engine_first_attitude(v_I, fallback=None) -> np.ndarray:
+    """``q_BI`` of engine-first flight along ``v_I``: ``x_B = -v / |v|`` (``alpha = pi`` in calm air), never
+    below the horizon (a rising vehicle gets ``x_B = x_I``), ``y_B = z_I x x_B`` normalised (``y_I x x_B``
+    when ``x_B`` is within 26 deg of ``z_I``), ``z_B = x_B x y_B``.
+
+    The one definition used by the closed loop's initial state, the replay's and the guidance's cold guess
+    (tests/unit/gnc/test_frames.py::test_engine_first_attitude*).
+
+    Parameters
+    ----------
+    v_I : (3,) velocity in I (m/s)
+    fallback : (4,) quaternion returned (copied) when ``|v| < 1e-6`` m/s; default the identity (upright)
+
+    Returns
+    -------
+    (4,) scalar-last unit quaternion ``q_BI``
+    """
+    v = np.asarray(v_I, dtype=float)
+    s = float(np.linalg.norm(v))
+    if not s >= 1e-6:
+        return np.array([0.0, 0.0, 0.0, 1.0]) if fallback is None else np.array(fallback, dtype=float)
+    xb = -v / s
+    if xb[0] < 0.0:          # never an upside-down body
+        xb = np.array([1.0, 0.0, 0.0])
+    ref = np.array([0.0, 0.0, 1.0]) if abs(xb[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    yb = np.cross(ref, xb)
+    yb /= np.linalg.norm(yb)
+    zb = np.cross(xb, yb)
+    return quat_from_dcm_IB(np.column_stack([xb, yb, zb]))
 
 
 @njit(cache=True)

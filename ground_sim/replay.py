@@ -43,20 +43,17 @@ from pathlib import Path
 
 import numpy as np
 
-from gnc.config import ConfigError, data_path, load_table, load_vehicle
+from gnc.config import ConfigError, data_path, load_table, load_vehicle, require
+from gnc.frames import engine_first_attitude
 from gnc.interfaces import ActuatorCommand
 from ground_sim.plant.config import (AERO_MODELS, WIND_COMPONENTS, InitialState, load_plant_config)
 from ground_sim.plant.plant import TELEMETRY_COLUMNS, Plant
 
 __all__ = ["ReplayScenario", "ReplayInitial", "CommandHistory", "load_replay_scenario", "load_commands",
-           "run_replay", "engine_first_attitude", "COMMAND_COLUMNS", "default_scenario_path"]
+           "run_replay", "resolve_path", "COMMAND_COLUMNS", "default_scenario_path"]
 
 COMMAND_COLUMNS = ("t", "thrust_n", "gimbal_y_rad", "gimbal_z_rad", "fin1_rad", "fin2_rad", "fin3_rad", "fin4_rad")
 
-
-def _require(cond: bool, msg: str):
-    if not cond:
-        raise ConfigError(msg)
 
 
 @dataclass(frozen=True)
@@ -68,13 +65,13 @@ class ReplayInitial:
     q_BI: typing.Optional[tuple[float, float, float, float]] = None
 
     def validate(self):
-        _require(self.mass_kg > 0, f"mass_kg: must be > 0, got {self.mass_kg}")
-        _require(self.r_I_m[0] > 0, f"r_I_m[0]: initial altitude must be > 0, got {self.r_I_m[0]}")
+        require(self.mass_kg > 0, f"mass_kg: must be > 0, got {self.mass_kg}")
+        require(self.r_I_m[0] > 0, f"r_I_m[0]: initial altitude must be > 0, got {self.r_I_m[0]}")
         if self.q_BI is None:
-            _require(math.hypot(*self.v_I_m_s) > 0, "q_BI: required when the initial velocity is zero")
+            require(math.hypot(*self.v_I_m_s) > 0, "q_BI: required when the initial velocity is zero")
         else:
             n = math.sqrt(sum(c * c for c in self.q_BI))
-            _require(abs(n - 1.0) < 1e-6, f"q_BI: must be a unit quaternion (norm {n:.6g})")
+            require(abs(n - 1.0) < 1e-6, f"q_BI: must be a unit quaternion (norm {n:.6g})")
 
 
 @dataclass(frozen=True)
@@ -97,18 +94,18 @@ class ReplayScenario:
     settle_actuators: bool = True
 
     def validate(self):
-        _require(self.duration_s > 0, f"duration_s: must be > 0, got {self.duration_s}")
-        _require(self.log_rate_hz > 0, "log_rate_hz: must be > 0")
-        _require(self.aero in AERO_MODELS,
+        require(self.duration_s > 0, f"duration_s: must be > 0, got {self.duration_s}")
+        require(self.log_rate_hz > 0, "log_rate_hz: must be > 0")
+        require(self.aero in AERO_MODELS,
                  f"aero: unknown aero model {self.aero!r} (expected one of {', '.join(AERO_MODELS)})")
-        _require(self.atmosphere in ("us76", "exponential", "none"),
+        require(self.atmosphere in ("us76", "exponential", "none"),
                  f"atmosphere: unknown model {self.atmosphere!r} (expected 'us76', 'exponential' or 'none')")
-        _require(self.gravity in ("inverse_square", "constant"),
+        require(self.gravity in ("inverse_square", "constant"),
                  f"gravity: unknown model {self.gravity!r} (expected 'inverse_square' or 'constant')")
         for i, c in enumerate(self.wind):
-            _require(c in WIND_COMPONENTS,
+            require(c in WIND_COMPONENTS,
                      f"wind[{i}]: unknown wind model {c!r} (expected any of {', '.join(WIND_COMPONENTS)})")
-        _require(self.wind_seed >= 0, "wind_seed: must be >= 0")
+        require(self.wind_seed >= 0, "wind_seed: must be >= 0")
 
 
 def default_scenario_path() -> Path:
@@ -188,20 +185,9 @@ def load_commands(path: str | Path) -> CommandHistory:
 
 
 # ---------------------------------------------------------------------------------------------- running
-def engine_first_attitude(v_I) -> tuple:
-    """``q_BI`` with ``x_B`` anti-parallel to ``v_I`` (engine-first, ``alpha = pi`` in calm air) and ``y_B``
-    horizontal (``z_B`` towards ``+x_I`` side when possible)."""
-    from gnc.frames import quat_from_dcm_IB
-    v = np.asarray(v_I, float)
-    x_b = -v / np.linalg.norm(v)
-    ref = np.array([1.0, 0.0, 0.0]) if abs(x_b[0]) < 0.999 else np.array([0.0, 0.0, 1.0])
-    y_b = np.cross(ref, x_b)
-    y_b /= np.linalg.norm(y_b)
-    z_b = np.cross(x_b, y_b)
-    return tuple(quat_from_dcm_IB(np.column_stack([x_b, y_b, z_b])))
-
-
-def _resolve(base: Path, name: str) -> Path | None:
+def resolve_path(base: Path, name: str) -> Path | None:
+    """``name`` (a file named in the scenario file ``base``) as a path: absolute as given, relative to
+    ``base``'s folder otherwise; None for an empty name."""
     if not name:
         return None
     p = Path(name)
@@ -209,9 +195,9 @@ def _resolve(base: Path, name: str) -> Path | None:
 
 
 def build_plant(sc: ReplayScenario, scenario_path: Path, first_command: ActuatorCommand | None) -> Plant:
-    plant_path = _resolve(scenario_path, sc.plant_file)
+    plant_path = resolve_path(scenario_path, sc.plant_file)
     cfg = load_plant_config(plant_path)
-    vehicle = load_vehicle(_resolve(scenario_path, sc.vehicle_file)) if sc.vehicle_file else load_vehicle()
+    vehicle = load_vehicle(resolve_path(scenario_path, sc.vehicle_file)) if sc.vehicle_file else load_vehicle()
     integ = cfg.integrator
     integ = dataclasses.replace(integ, dt_s=sc.dt_s if sc.dt_s is not None else integ.dt_s,
                                 fsw_rate_hz=sc.fsw_rate_hz if sc.fsw_rate_hz is not None else integ.fsw_rate_hz)
@@ -222,7 +208,7 @@ def build_plant(sc: ReplayScenario, scenario_path: Path, first_command: Actuator
     except ConfigError as exc:
         raise ConfigError(f"{scenario_path}: {exc}") from None
     ini = sc.initial
-    q = ini.q_BI if ini.q_BI is not None else engine_first_attitude(ini.v_I_m_s)
+    q = ini.q_BI if ini.q_BI is not None else tuple(float(x) for x in engine_first_attitude(ini.v_I_m_s))
     try:
         initial = InitialState(ini.mass_kg, ini.r_I_m, ini.v_I_m_s, q, ini.omega_B_rad_s)
         return Plant(initial, cfg, vehicle, t_max_s=sc.duration_s,
@@ -236,7 +222,7 @@ def run_replay(scenario_path: str | Path | None, commands_path: str | Path | Non
     """Run a replay; returns the summary (metrics, ending event, run facts).  ``out_dir`` receives
     ``telemetry.csv`` (``TELEMETRY_COLUMNS`` at the log rate plus the final state) and ``summary.json``."""
     sc, spath = load_replay_scenario(scenario_path)
-    cpath = Path(commands_path) if commands_path else _resolve(spath, sc.commands_file)
+    cpath = Path(commands_path) if commands_path else resolve_path(spath, sc.commands_file)
     if cpath is None:
         raise ConfigError(f"{spath}: no command history: pass --commands FILE or set replay.commands_file")
     hist = load_commands(cpath)

@@ -4,10 +4,10 @@ clock (the flight software's base tick; the plant integrates its fine RK4 steps 
     sensor_0 = truth(t = 0) -> FSW.start (first plan, cold) -> cmd_0
     repeat:  sensor = plant.step(cmd)  ->  cmd = fsw.step(sensor)      until a plant event or t_max
 
-Set-up choices (documented, all overridable): the initial truth state is the scenario's (Table 2); when the
-scenario leaves the initial attitude free, the vehicle starts engine-first (``x_B`` along ``-v``, the cold
-guess's own choice) with zero rates; the actuators start settled at the first command (the burn is already
-lit when the simulation starts, as in the paper).  The plant's tick is set to the flight software's base rate.
+Set-up: the flight software from :func:`flight_sw.assembly.build_flight_software`, the truth side (plant
+configuration, initial truth state, first sample) from :mod:`ground_sim.scenario` -- the HIL bench builds both
+the same way; the actuators start settled at the first command (the burn is already lit when the simulation
+starts, as in the paper).
 
 Fault injection (scenario file ``[[sil.fault]]`` entries, or :class:`Fault` objects) sits *between* the
 two, never inside them: ``sensor_nan`` / ``sensor_stale`` corrupt the samples of a time window before the
@@ -16,7 +16,6 @@ return a plan with NaNs during a window.  The flight software must answer each w
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -25,21 +24,21 @@ from typing import Callable
 
 import numpy as np
 
-from flight_sw.fsw import FlightSoftware, make_guidance
+from flight_sw.assembly import FswChoices, build_flight_software
+from flight_sw.fsw import FlightSoftware
 from flight_sw.modes import Mode
-from flight_sw.params import FswParams, load_fsw
+from flight_sw.params import FswParams
 from gnc import config
 from gnc.config import ConfigError, build, read_toml
-from gnc.control.params import load_control, load_gains
-from gnc.frames import quat_from_dcm_IB
+from gnc.control.layout import S_R, S_VALID
 from gnc.interfaces import SensorData
-from ground_sim.plant.config import BodyAero, InitialState, load_plant_config
 from ground_sim.plant.plant import TELEMETRY_COLUMNS, Plant
+from ground_sim.scenario import WIND_MODELS, first_sensor, initial_truth, plant_config
 
-__all__ = ["Fault", "SilConfig", "SilResult", "run_sil", "load_sil_scenario", "WIND_CHOICES", "AERO_CHOICES",
+__all__ = ["Fault", "FaultySolver", "SilConfig", "SilResult", "run_sil", "load_sil_scenario", "WIND_CHOICES", "AERO_CHOICES",
            "FAULT_KINDS"]
 
-WIND_CHOICES = ("none", "dryden", "gust")
+WIND_CHOICES = tuple(WIND_MODELS)
 AERO_CHOICES = ("drag", "tables")
 FAULT_KINDS = ("sensor_nan", "sensor_stale", "guidance_exception", "guidance_nonfinite")
 
@@ -124,23 +123,7 @@ def load_sil_scenario(path: str | Path) -> tuple[config.Scenario, SilSection]:
     return sc, sil
 
 
-def engine_first_attitude(v_I) -> np.ndarray:
-    """x_B along -v (falling engine first), y_B horizontal (tilt kept below 90 deg)."""
-    v = np.asarray(v_I, float)
-    s = np.linalg.norm(v)
-    if s < 1e-6:
-        return np.array([0.0, 0.0, 0.0, 1.0])
-    xb = -v / s
-    if xb[0] < 0.0:
-        xb = np.array([1.0, 0.0, 0.0])
-    ref = np.array([0.0, 0.0, 1.0]) if abs(xb[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    yb = np.cross(ref, xb)
-    yb /= np.linalg.norm(yb)
-    zb = np.cross(xb, yb)
-    return quat_from_dcm_IB(np.column_stack([xb, yb, zb]))
-
-
-class _FaultySolver:
+class FaultySolver:
     """Fault-injection proxy around the guidance solver (ground side; the FSW sees an ordinary solver)."""
 
     def __init__(self, solver, faults, clock_t):
@@ -165,15 +148,6 @@ class _FaultySolver:
         return self.inner.solve(x0, q0_fixed, reference=reference, budget_s=budget_s, **kw)
 
 
-def _plant_config(cfg: SilConfig, base_rate_hz: float):
-    pc = load_plant_config()
-    wind = {"none": (), "dryden": ("dryden",), "gust": ("gusts",)}[cfg.wind]
-    pc = pc.with_(aero=BodyAero(model=cfg.aero, table_file=pc.aero.table_file),
-                  wind=dataclasses.replace(pc.wind, components=wind, seed=int(cfg.seed)),
-                  integrator=dataclasses.replace(pc.integrator, fsw_rate_hz=base_rate_hz))
-    return pc
-
-
 def _rest_on_pad(fsw: FlightSoftware, last: SensorData, cmd, window_s: float = 3.0):
     """After the plant's touchdown event: the vehicle rests on the pad (the plant has no ground-contact model:
     its last measured position and attitude, zero velocity and rate), fed to the flight software until it
@@ -193,40 +167,20 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
     cfg = cfg or SilConfig()
     cfg.validate()
     wall0 = time.perf_counter()
-    vehicle = config.load_vehicle()
-    env = config.load_environment()
-    scenario = cfg.scenario or config.load_scenario()
-    fsw_params = cfg.fsw or load_fsw()
-    if cfg.control_rate_hz is not None:
-        sp = dataclasses.replace(fsw_params.scheduler, base_rate_hz=cfg.control_rate_hz,
-                                 control_rate_hz=cfg.control_rate_hz)
-        fsw_params = dataclasses.replace(fsw_params, scheduler=sp)
-        sp.validate()
-        fsw_params.validate()
-    aero_aware = (cfg.aero == "tables") if cfg.aero_aware is None else cfg.aero_aware
-    g = dataclasses.replace(fsw_params.guidance, case=cfg.case, aero_aware=aero_aware)
-    fsw_params = dataclasses.replace(fsw_params, guidance=g)
-    base_hz = fsw_params.scheduler.base_rate_hz
-    plant_cfg = _plant_config(cfg, base_hz)
-
-    # initial truth state
-    ini = scenario.initial
-    q0 = np.asarray(ini.q_BI, float) if ini.q_BI is not None else engine_first_attitude(ini.v_I_m_s)
-    initial = InitialState(ini.mass_kg, ini.r_I_m, ini.v_I_m_s, tuple(q0), ini.omega_B_rad_s)
-    initial.validate()
-    truth_vehicle = vehicle
+    choices = FswChoices(case=cfg.case, plant_aero=cfg.aero, aero_aware=cfg.aero_aware, scenario=cfg.scenario,
+                         rate_hz=cfg.control_rate_hz, params=cfg.fsw)
+    fsw = build_flight_software(choices, clock=clock,
+                                wrap_solver=lambda solver: FaultySolver(solver, cfg.faults, lambda: fsw.t_s))
+    aero_aware = fsw.params.guidance.aero_aware
+    base_hz = fsw.params.scheduler.base_rate_hz
+    plant_cfg = plant_config(cfg.aero, cfg.wind, cfg.seed, base_hz)
+    initial = initial_truth(cfg.scenario)
+    truth_vehicle = fsw.vehicle
     if cfg.perturb is not None:
-        plant_cfg, truth_vehicle, initial = cfg.perturb(plant_cfg, vehicle, initial)
+        plant_cfg, truth_vehicle, initial = cfg.perturb(plant_cfg, fsw.vehicle, initial)
         initial.validate()
 
-    _problem, solver = make_guidance(cfg.case, g.nodes, aero_aware, g.tuned_scenario(scenario), vehicle, env,
-                                     throttle_floor=g.throttle_floor)
-    control = load_control()
-    fsw = FlightSoftware(fsw_params, control, load_gains(control=control), vehicle, env,
-                         solver=_FaultySolver(solver, cfg.faults, lambda: fsw.t_s), clock=clock)
-
-    sens = SensorData(0.0, initial.mass_kg, initial.r_I_m, initial.v_I_m_s, initial.q_BI, initial.omega_B_rad_s)
-    cmd = fsw.step(sens)
+    cmd = fsw.step(first_sensor(initial))
     plant = Plant(initial, plant_cfg, truth_vehicle, t_max_s=cfg.t_max_s, initial_actuators=cmd)
     rec_div = max(1, int(round(base_hz / cfg.telemetry_rate_hz)))
     truth = [plant.telemetry_row()]
@@ -240,9 +194,9 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
             if f.active(sens.t_s):
                 a = sens.to_array()
                 if f.kind == "sensor_nan":
-                    a[2:5] = np.nan
+                    a[S_R:S_R + 3] = np.nan
                 else:
-                    a[15] = 0.0
+                    a[S_VALID] = 0.0
                 feed = a
         cmd = fsw.step(feed)
         if ticks % rec_div == 0 or plant.done:

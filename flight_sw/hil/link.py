@@ -15,9 +15,11 @@ rejection by its reason; it never raises on input.  The checks, in order:
      ``lost`` goes down by one).  Rejected by default -- a latest-value consumer must not go back in time --
      or delivered with ``accept_late=True``;
    * behind by ``window`` or more, or from before the first packet seen: ``stale`` (rejected).
-   * ``resync_after`` consecutive packets behind the newest (duplicates of older counts or stale; copies of the
-     newest itself do not count) from one source mean the sender restarted its counters: the tracker
-     re-baselines on that packet (counted in ``resyncs``) and accepts it.
+   * ``resync_after`` packets behind the newest (duplicates of older counts or stale; copies of the newest
+     itself do not count) from one source that count up one by one and carry time tags no older than the
+     newest packet's mean the sender restarted its counters: the tracker re-baselines on that packet (counted
+     in ``resyncs``) and accepts it.  Replayed old packets (older time tags, or counts out of step) never
+     re-baseline it.
 
 ``lost`` is therefore the net number of sequence counts never received (gaps not filled by late arrivals).
 
@@ -66,7 +68,8 @@ def check_address(addr, what: str, allow_non_loopback: bool = False) -> tuple[st
 class SequenceTracker:
     """Sequence state of one (source, APID) stream; :meth:`classify` returns the verdict of one count."""
 
-    __slots__ = ("window", "resync_after", "newest", "bitmap", "span", "behind_run", "lost", "resyncs")
+    __slots__ = ("window", "resync_after", "newest", "newest_time", "bitmap", "span", "behind_run", "run_last",
+                 "lost", "resyncs")
 
     def __init__(self, window: int = 64, resync_after: int = 8):
         if not 1 <= window < _HALF:
@@ -76,41 +79,61 @@ class SequenceTracker:
         self.window = window
         self.resync_after = resync_after
         self.newest: int | None = None
+        self.newest_time: float | None = None   # time tag of the newest packet (when given)
         self.bitmap = 0          # bit i set: count (newest - i) was received
         self.span = 0            # bits of the bitmap that cover counts since the baseline
-        self.behind_run = 0
+        self.behind_run = 0      # consecutive counts of a restarted sender seen behind the newest
+        self.run_last: int | None = None
         self.lost = 0
         self.resyncs = 0
 
-    def _reset(self, seq: int) -> None:
-        self.newest, self.bitmap, self.span, self.behind_run = seq, 1, 1, 0
+    def _reset(self, seq: int, time_s: float | None) -> None:
+        self.newest, self.newest_time, self.bitmap, self.span = seq, time_s, 1, 1
+        self.behind_run, self.run_last = 0, None
 
-    def classify(self, seq: int) -> Reason | None:
-        """``None``: a new packet (accept); else the :class:`Reason` (``DUPLICATE``, ``REORDERED``, ``STALE``)."""
+    def _restart_evidence(self, seq: int, time_s: float | None) -> bool:
+        """A packet behind the newest counts towards a re-baseline only as the next count of a run
+        (``run_last + 1``: a live sender counting from its restart) and, with time tags, not older than the
+        newest packet (a restarted sender carries on in time; a replayed old packet does not).  Replays --
+        in any order -- therefore never re-baseline the window (tests/unit/flight_sw/test_hil_link.py)."""
+        if time_s is not None and self.newest_time is not None and time_s < self.newest_time:
+            self.behind_run, self.run_last = 0, None
+            return False
+        if self.run_last is not None and seq == (self.run_last + 1) % SEQ_MODULO:
+            self.behind_run += 1
+        else:
+            self.behind_run = 1
+        self.run_last = seq
+        return self.behind_run >= self.resync_after
+
+    def classify(self, seq: int, time_s: float | None = None) -> Reason | None:
+        """``None``: a new packet (accept); else the :class:`Reason` (``DUPLICATE``, ``REORDERED``, ``STALE``).
+        ``time_s``: the packet's time tag (optional: the resync rule then uses the counts alone)."""
         if self.newest is None:
-            self._reset(seq)
+            self._reset(seq, time_s)
             return None
         d = (seq - self.newest) % SEQ_MODULO
         if 0 < d < _HALF:
             self.lost += d - 1
             self.bitmap = ((self.bitmap << d) | 1) & ((1 << self.window) - 1)
             self.newest = seq
+            if time_s is not None:
+                self.newest_time = time_s
             self.span = min(self.window, self.span + d)
-            self.behind_run = 0
+            self.behind_run, self.run_last = 0, None
             return None
         behind = (SEQ_MODULO - d) % SEQ_MODULO      # 0 for the newest itself
         if behind < self.span and not (self.bitmap >> behind) & 1:
             self.bitmap |= 1 << behind
             self.lost -= 1
-            self.behind_run = 0
+            self.behind_run, self.run_last = 0, None
             return Reason.REORDERED
         verdict = Reason.DUPLICATE if behind < self.span else Reason.STALE
         if behind == 0:          # a re-sent copy of the newest packet: never a restart
             return verdict
-        self.behind_run += 1
-        if self.behind_run >= self.resync_after:
+        if self._restart_evidence(seq, time_s):
             self.resyncs += 1
-            self._reset(seq)
+            self._reset(seq, time_s)
             return None
         return verdict
 
@@ -171,7 +194,7 @@ class LinkReceiver:
         st = self._streams.get(key)
         if st is None:
             st = self._streams[key] = _Stream(SequenceTracker(self.window, self.resync_after))
-        verdict = st.tracker.classify(pkt.seq)
+        verdict = st.tracker.classify(pkt.seq, pkt.time_s)
         if verdict is not None:
             self.rejected[verdict.value] += 1
             if not (verdict is Reason.REORDERED and self.accept_late):

@@ -26,30 +26,16 @@ import math
 import numpy as np
 from numba import njit
 
+from gnc.control.layout import (MODE_THRUST, NRF, RF_DIR, RF_M, RF_PSI, RF_Q, RF_R, RF_STATUS, RF_T, RF_TB,
+                                RF_THETA, RF_TI, RF_V, RF_W)
+from gnc.frames import dcm_IB_elements
 from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX
 
 __all__ = ["PlanTable", "ref_sample", "direction_angles", "NRF", "RF_M", "RF_R", "RF_V", "RF_Q", "RF_W",
            "RF_TB", "RF_TI", "RF_T", "RF_DIR", "RF_THETA", "RF_PSI", "RF_STATUS",
            "STATUS_EMPTY", "STATUS_INSIDE", "STATUS_BEFORE", "STATUS_AFTER"]
 
-# layout of the reference vector written by ref_sample
-RF_M = 0          # mass (kg)
-RF_R = 1          # r_I (m), 3
-RF_V = 4          # v_I (m/s), 3
-RF_Q = 7          # q_BI of the plan, 4
-RF_W = 11         # omega_B of the plan (rad/s), 3
-RF_TB = 14        # planned net thrust in the plan's body frame (N), 3
-RF_TI = 17        # planned net thrust in I (N), 3
-RF_T = 20         # |T| (N)
-RF_DIR = 21       # reference x_B direction in I (unit), 3
-RF_THETA = 24     # theta_ref (rad)
-RF_PSI = 25       # psi_ref (rad)
-RF_STATUS = 26    # STATUS_* below
-NRF = 27
-
 STATUS_EMPTY, STATUS_INSIDE, STATUS_BEFORE, STATUS_AFTER = 0.0, 1.0, 2.0, 3.0
-
-MODE_THRUST, MODE_PLAN = 0, 1
 
 
 @njit(cache=True)
@@ -145,17 +131,7 @@ def ref_sample(t, tn, X, U, n, blend_n, mode, out):
     else:
         for k in range(4):
             out[RF_Q + k] /= nq
-    q1, q2, q3, q4 = out[RF_Q], out[RF_Q + 1], out[RF_Q + 2], out[RF_Q + 3]
-    # C_IB columns (gnc.frames.dcm_IB)
-    c00 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
-    c01 = 2.0 * (q1 * q2 - q3 * q4)
-    c02 = 2.0 * (q1 * q3 + q2 * q4)
-    c10 = 2.0 * (q1 * q2 + q3 * q4)
-    c11 = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
-    c12 = 2.0 * (q2 * q3 - q1 * q4)
-    c20 = 2.0 * (q1 * q3 - q2 * q4)
-    c21 = 2.0 * (q2 * q3 + q1 * q4)
-    c22 = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = dcm_IB_elements(out[RF_Q:RF_Q + 4])
     tb0, tb1, tb2 = out[RF_TB], out[RF_TB + 1], out[RF_TB + 2]
     ti0 = c00 * tb0 + c01 * tb1 + c02 * tb2
     ti1 = c10 * tb0 + c11 * tb1 + c12 * tb2

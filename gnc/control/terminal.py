@@ -43,7 +43,8 @@ import math
 import numpy as np
 from numba import njit
 
-from gnc.control.reference import MODE_THRUST
+from gnc.control.demand import vector_demand
+from gnc.control.layout import S_M, S_R, S_V
 
 __all__ = ["terminal_demand", "required_deceleration", "terminal_params", "divert_time", "rest_to_rest_time",
            "off_pad_site", "NTP", "PHASE_COAST", "PHASE_BURN", "PHASE_FINAL", "TILT_AT_PAD_RAD"]
@@ -53,9 +54,6 @@ __all__ = ["terminal_demand", "required_deceleration", "terminal_params", "diver
  TP_FRACTION, TP_COAST_T, TP_VFINAL, TP_ALAT, TP_LATFRAC, TP_LEAD, TP_VHMAX, TP_KVH, TP_KP_F, NTP) = range(21)
 PHASE_COAST, PHASE_BURN, PHASE_FINAL = 0, 1, 2
 TILT_AT_PAD_RAD = 0.07   # the tilt cone narrows to this (4 deg) at the pad
-
-# demand-vector slots of gnc.control.controller (duplicated here to keep the import graph acyclic)
-_DM_TI, _DM_DFB, _DM_WREF, _DM_MODE, _DM_BLEND, _DM_TBFF = 0, 3, 6, 9, 10, 11
 
 
 def terminal_params(terminal, vehicle, env) -> np.ndarray:
@@ -185,10 +183,10 @@ def terminal_demand(sens, tp, ignited, hover_ok, dm):
     ignition threshold needed -- a burn started too early (or a vehicle thrown upwards) would otherwise hover
     down at that speed for minutes.
     """
-    m = sens[1]
-    h = sens[2]
-    ry, rz = sens[3], sens[4]
-    vx, vy, vz = sens[5], sens[6], sens[7]
+    m = sens[S_M]
+    h = sens[S_R]
+    ry, rz = sens[S_R + 1], sens[S_R + 2]
+    vx, vy, vz = sens[S_V], sens[S_V + 1], sens[S_V + 2]
     g = _g(h, tp)
     hp = h - tp[TP_HF]
     V = -vx
@@ -254,15 +252,5 @@ def terminal_demand(sens, tp, ignited, hover_ok, dm):
         T = tp[TP_TMAX]
     elif T < tp[TP_TMIN]:
         T = tp[TP_TMIN]
-    dm[_DM_TI] = T * ax / na
-    dm[_DM_TI + 1] = T * ay / na
-    dm[_DM_TI + 2] = T * az / na
-    dm[_DM_DFB] = 1.0
-    dm[_DM_DFB + 1] = 0.0
-    dm[_DM_DFB + 2] = 0.0
-    for i in range(3):
-        dm[_DM_WREF + i] = 0.0
-        dm[_DM_TBFF + i] = 0.0
-    dm[_DM_MODE] = MODE_THRUST
-    dm[_DM_BLEND] = 0.0
+    vector_demand(T * ax / na, T * ay / na, T * az / na, dm)
     return phase, t_go, ignited, hovering

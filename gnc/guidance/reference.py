@@ -18,19 +18,9 @@ from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX
 
 
 def _quat_engine_first(v_I: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-    """Attitude with x_B along -v (engine first), the vertical plane keeping y_B horizontal-ish."""
-    s = np.linalg.norm(v_I)
-    if s < 1e-6:
-        return fallback.copy()
-    xb = -v_I / s
-    if xb[0] < 0.0:          # never guess an upside-down body
-        xb = np.array([1.0, 0.0, 0.0])
-    ref = np.array([0.0, 0.0, 1.0]) if abs(xb[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    yb = np.cross(ref, xb)
-    yb /= np.linalg.norm(yb)
-    zb = np.cross(xb, yb)
-    q = quat_from_dcm_IB(np.column_stack([xb, yb, zb]))
-    return q
+    """Attitude with x_B along -v (engine first): :func:`gnc.frames.engine_first_attitude`."""
+    from gnc.frames import engine_first_attitude
+    return engine_first_attitude(v_I, fallback)
 
 
 def _slerp(q0, q1, s):

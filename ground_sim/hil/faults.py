@@ -52,17 +52,13 @@ import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gnc.config import ConfigError, build, data_path, read_toml
+from gnc.config import ConfigError, build, data_path, read_toml, require
 
 __all__ = ["Window", "DirectionFaults", "ProcessRestart", "FaultProfile", "FaultChannel", "load_profile", "profile_path",
            "list_profiles", "PROFILE_DIR"]
 
 PROFILE_DIR = data_path("fault_profiles", "ground_sim")
 
-
-def _require(cond, msg):
-    if not cond:
-        raise ConfigError(msg)
 
 
 @dataclass(frozen=True)
@@ -71,12 +67,12 @@ class Window:
     duration_s: float
 
     def validate(self):
-        _require(self.at_s >= 0, f"at_s: must be >= 0, got {self.at_s}")
-        _require(self.duration_s > 0, f"duration_s: must be > 0, got {self.duration_s}")
+        require(self.at_s >= 0, f"at_s: must be >= 0, got {self.at_s}")
+        require(self.duration_s > 0, f"duration_s: must be > 0, got {self.duration_s}")
 
 
 def _prob(name, v):
-    _require(0.0 <= v <= 1.0, f"{name}: must be a probability in [0, 1], got {v}")
+    require(0.0 <= v <= 1.0, f"{name}: must be a probability in [0, 1], got {v}")
 
 
 @dataclass(frozen=True)
@@ -101,13 +97,13 @@ class DirectionFaults:
         for n in ("loss_probability", "burst_probability", "corrupt_probability", "duplicate_probability",
                   "reorder_probability"):
             _prob(n, getattr(self, n))
-        _require(1 <= self.burst_length_min <= self.burst_length_max,
+        require(1 <= self.burst_length_min <= self.burst_length_max,
                  f"burst_length_min/max: need 1 <= min <= max, got {self.burst_length_min}, {self.burst_length_max}")
-        _require(1 <= self.corrupt_bits <= 64, f"corrupt_bits: must be in [1, 64], got {self.corrupt_bits}")
-        _require(self.reorder_max_hold_s > 0, f"reorder_max_hold_s: must be > 0, got {self.reorder_max_hold_s}")
-        _require(self.delay_s >= 0, f"delay_s: must be >= 0, got {self.delay_s}")
-        _require(self.jitter_s >= 0, f"jitter_s: must be >= 0, got {self.jitter_s}")
-        _require(self.stall_mode in ("hold", "drop"), f"stall_mode: expected 'hold' or 'drop', got {self.stall_mode!r}")
+        require(1 <= self.corrupt_bits <= 64, f"corrupt_bits: must be in [1, 64], got {self.corrupt_bits}")
+        require(self.reorder_max_hold_s > 0, f"reorder_max_hold_s: must be > 0, got {self.reorder_max_hold_s}")
+        require(self.delay_s >= 0, f"delay_s: must be >= 0, got {self.delay_s}")
+        require(self.jitter_s >= 0, f"jitter_s: must be >= 0, got {self.jitter_s}")
+        require(self.stall_mode in ("hold", "drop"), f"stall_mode: expected 'hold' or 'drop', got {self.stall_mode!r}")
 
     @property
     def active(self) -> bool:
@@ -123,11 +119,11 @@ class ProcessRestart:
     at_s: float = 0.0
 
     def validate(self):
-        _require(self.process in ("", "fsw"),
+        require(self.process in ("", "fsw"),
                  f"restart.process: expected 'fsw' (or nothing), got {self.process!r}"
                  + (" -- a plant restart is not meaningful: the plant is the truth, its state (the vehicle "
                     "in flight) would be lost" if self.process == "plant" else ""))
-        _require(self.process == "" or self.at_s > 0, f"restart.at_s: must be > 0, got {self.at_s}")
+        require(self.process == "" or self.at_s > 0, f"restart.at_s: must be > 0, got {self.at_s}")
 
     @property
     def active(self) -> bool:
@@ -144,8 +140,8 @@ class FaultProfile:
     restart: ProcessRestart = field(default_factory=ProcessRestart)     # a real process restart (harness)
 
     def validate(self):
-        _require(self.name != "", "name: must not be empty")
-        _require(self.seed >= 0, f"seed: must be >= 0, got {self.seed}")
+        require(self.name != "", "name: must not be empty")
+        require(self.seed >= 0, f"seed: must be >= 0, got {self.seed}")
 
 
 def profile_path(name_or_path) -> Path:

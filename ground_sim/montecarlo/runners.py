@@ -71,11 +71,11 @@ _CACHE: dict = {}
 def _replay_setup(case: str | None):
     """(scenario, path, commands) of the open-loop case: ``None``/``"replay_default"`` = the shipped replay
     scenario, else a path to a replay scenario TOML (``[replay]``, see :mod:`ground_sim.replay`)."""
-    from ground_sim.replay import _resolve, load_commands, load_replay_scenario
+    from ground_sim.replay import load_commands, load_replay_scenario, resolve_path
     key = case or "replay_default"
     if key not in _CACHE:
         sc, spath = load_replay_scenario(None if key == "replay_default" else Path(key))
-        cpath = _resolve(spath, sc.commands_file)
+        cpath = resolve_path(spath, sc.commands_file)
         if cpath is None:
             raise ConfigError(f"{spath}: the open-loop Monte Carlo needs replay.commands_file")
         _CACHE[key] = (sc, spath, load_commands(cpath))

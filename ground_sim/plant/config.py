@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gnc.config import ConfigError, Environment, build, data_path, load_table
+from gnc.config import ConfigError, Environment, build, data_path, load_table, require as _require
 
 __all__ = [
     "Integrator", "Truth", "BodyAero", "Fins", "Tvc", "FinActuators", "Throttle", "Actuators",
@@ -44,10 +44,6 @@ class PlantEnvironment(Environment):
     def gravity_code(self) -> int:
         return GRAVITY_MODELS.index(self.gravity)
 
-
-def _require(cond: bool, msg: str):
-    if not cond:
-        raise ConfigError(msg)
 
 
 def _increasing(name: str, xs):

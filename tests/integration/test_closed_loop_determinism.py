@@ -1,14 +1,20 @@
-"""budget_mode = "iterations": a closed-loop flight does not depend on the machine's load."""
+"""budget_mode = "iterations": a closed-loop flight does not depend on the machine's load -- two flights of
+the same choices give the same summary, field for field (wall-clock fields aside)."""
 import json
 
 from ground_sim.cli import main
+
+WALL = ("wall_time_s", "guidance_max_latency_s", "control_overruns", "max_cycle_s", "faults", "task_errors",
+        "cycle_slips")
 
 
 def test_deterministic_flights_are_identical(capsys):
     outs = []
     for _ in range(2):
-        assert main(["sim", "--deterministic", "--t-max", "35", "--json"]) in (0, 1)
+        rc = main(["sim", "--deterministic", "--t-max", "35", "--json"])
         outs.append(json.loads(capsys.readouterr().out))
-    keys = ("final_mass_kg", "lateral_error_m", "final_speed_m_s", "guidance_updates", "guidance_rejected")
-    assert [outs[0][k] for k in keys] == [outs[1][k] for k in keys]
-    assert outs[0]["guidance_updates"] >= 3
+        assert rc == 1                                      # 35 s of a ~60 s flight: not landed, exit 1
+    a, b = ({k: v for k, v in o.items() if k not in WALL} for o in outs)
+    assert a == b
+    assert a["ended_by"] == "time_limit" and a["touchdown_time_s"] is None
+    assert a["guidance_updates"] >= 3 and a["final_mode"] == "powered_descent"

@@ -169,7 +169,7 @@ def _sample(t):
 
 
 def _q0():
-    from ground_sim.sil import engine_first_attitude
+    from gnc.frames import engine_first_attitude
     return tuple(float(x) for x in engine_first_attitude((-850.0, -0.1, 950.0)))
 
 

@@ -1,7 +1,9 @@
 """Monte Carlo of the closed loop (ground_sim.sil): dispersed truth, deterministic physics, exact re-fly."""
 from __future__ import annotations
 
-import importlib.util
+import contextlib
+import io
+import json
 import math
 
 import pytest
@@ -9,8 +11,7 @@ import pytest
 from ground_sim.montecarlo import campaign as C
 from ground_sim.montecarlo.executors import SerialExecutor
 
-pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(importlib.util.find_spec("ground_sim.sil") is None, reason="no closed loop yet")]
+pytestmark = pytest.mark.slow
 
 PHYSICS = ("event", "final_mass_kg", "lateral_error_m", "final_speed_m_s", "t_final_s", "final_r_y_m",
            "final_r_z_m", "max_dynamic_pressure_pa")
@@ -30,20 +31,15 @@ def test_closed_loop_campaign_and_refly(tmp_path):
     m = run.fly()
     differ = [k for k in PHYSICS if not (rows[1][k] == m[k] or (isinstance(m[k], float)
                                                                 and math.isclose(rows[1][k], m[k], rel_tol=1e-9)))]
-    if differ:
-        # the SCvx solve is stopped by a WALL-CLOCK budget: a loaded machine changes the flight.  Only then is
-        # a difference excused (reported as a skip, not hidden)
-        hit = [r for r in (rows[1], m) if r.get("guidance.max_latency_wall_s", 0.0)
-               >= 0.9 * r.get("guidance.budget_wall_s", math.inf)]
-        if hit:
-            pytest.skip(f"guidance hit its wall-clock budget; closed loop not reproducible under load ({differ})")
+    # the runner flies deterministic guidance (budget_mode = "iterations"): the re-fly is the same flight on
+    # any machine and under any load
     assert not differ, differ
-    # and the command line re-flies it too
+    # and the command line re-flies it too, with the exit code of its outcome
     from ground_sim.cli import main
-    import json as _json
-    import io, contextlib
+    from ground_sim.commands.sim import landed
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         rc = main(["sim", "--from-campaign", str(tmp_path), "--run", "1", "--json"])
-    out = _json.loads(buf.getvalue())
-    assert rc in (0, 1) and out["final_mass_kg"] == pytest.approx(m["final_mass_kg"], rel=1e-9)
+    out = json.loads(buf.getvalue())
+    assert out["final_mass_kg"] == pytest.approx(m["final_mass_kg"], rel=1e-9)
+    assert rc == (0 if landed(out) else 1)

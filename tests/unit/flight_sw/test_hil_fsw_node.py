@@ -1,147 +1,92 @@
-"""The asynchronous guidance worker of the HIL flight-software node, with a scripted solver and plan store
-(process and thread workers; bounded waits; no timing assertions)."""
+"""The HIL flight-software node (flight_sw/hil/fsw_node.py): time tags checked against the mission and the
+node's own clock, bounded catch-up, resources opened in order and closed on every exit path."""
 from __future__ import annotations
 
-import time
-from collections import Counter
-from dataclasses import dataclass
+import multiprocessing as mp
+import socket
+import threading
 
 import numpy as np
 import pytest
 
-from flight_sw.hil.fsw_node import AsyncGuidanceWorker, FswNodeConfig, _stale
+from flight_sw.hil.fsw_node import FswNodeConfig, run_fsw_node, stale_sample
+from flight_sw.hil.link import LinkError
+from flight_sw.hil.runtime import LOOPBACK
+from gnc.control.layout import S_VALID
+from node_harness import NodeHarness
 
 
-@dataclass
-class Params:
-    latency: str = "worst_case"
-    worst_case_latency_s: float = 3.0
-    no_replan_last_s: float = 10.0
-
-
-class Problem:
-    K = 5
-
-
-class Result:
-    def __init__(self, **kw):
-        self.__dict__.update(kw)
-
-
-class Unpicklable(Result):
-    def __reduce__(self):
-        raise TypeError("cannot pickle this")
-
-
-class Solver:
-    """Returns a result tagged with the request state; raises when x0[0] < 0; x0[0] == 0: untransferable."""
-    problem = Problem()
-
-    def solve(self, x0, q0_fixed=False, reference=None, budget_s=None):
-        if x0[0] < 0:
-            raise RuntimeError("scripted failure")
-        cls = Unpicklable if x0[0] == 0 else Result
-        return cls(status="converged", x0=np.array(x0), q0_fixed=q0_fixed, has_reference=reference is not None,
-                   budget=budget_s, history=[1, 2, 3])
-
-
-class Store:
-    def __init__(self):
-        self.has_pending = False
-        self.has_plan = False
-        self.offers, self.rejects = [], []
-        self.rejections = Counter()
-
-    def remaining_s(self, t):
-        return 100.0
-
-    def offer(self, result, x0, q0_fixed, info):
-        self.offers.append((result, info))
-        info.accepted = True
-        self.has_pending = True
-        return info
-
-    def reject(self, info, reason):
-        info.accepted, info.reason = False, reason
-        self.rejects.append(info)
-        return info
-
-
-class Inner:
-    def __init__(self):
-        self.solver, self.params, self.budget_s, self.store = Solver(), Params(), 3.0, Store()
-
-
-def wait_poll(w, timeout=20.0):
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        info = w.poll()
-        if info is not None:
-            return info
-        time.sleep(0.005)
-    raise AssertionError("no guidance result")
-
-
-@pytest.mark.parametrize("mode", ["thread", "process"])
-def test_async_request_poll_release_and_busy(mode):
-    inner = Inner()
-    clock = {"t": 10.0}
-    w = AsyncGuidanceWorker(inner, lambda: clock["t"], mode)
+@pytest.fixture
+def harness():
+    h = NodeHarness()
     try:
-        x = np.arange(14.0) + 1.0
-        assert w.request(10.0, x) is None and w.busy
-        assert w.request(10.01, x) is None and w.skipped["busy"] == 1      # one job at a time
-        seen = []
-        w.on_result = seen.append
-        info = wait_poll(w)
-        assert info.accepted and info.release_t_s == 13.0 and seen == [info]
-        res, _ = inner.store.offers[0]
-        assert np.array_equal(res.x0, x) and res.budget == 3.0 and res.history == [3]   # slimmed history
-        assert not w.busy and w.requests == 1 and len(w.latencies_s) == 1
-        inner.store.has_pending = False
-        # a result that comes back after its release time (mission clock moved past t_req + 3 s) is late
-        assert w.request(20.0, x) is None
-        clock["t"] = 23.5
-        info = wait_poll(w)
-        assert not info.accepted and info.reason.startswith("late")
-        # an exception in the worker is a rejected plan, the worker survives it
-        assert w.request(30.0, -x) is None
-        clock["t"] = 30.1
-        info = wait_poll(w)
-        assert not info.accepted and "scripted failure" in info.reason
-        if mode == "process":       # a result that cannot cross the pipe is reported, the worker survives
-            assert w.request(35.0, np.zeros(14)) is None
-            clock["t"] = 35.1
-            info = wait_poll(w)
-            assert not info.accepted and "not transferable" in info.reason
-        assert w.request(40.0, x) is None
-        clock["t"] = 40.1
-        assert wait_poll(w).accepted
+        h.feed(h.datagram(0.0))                    # the handshake sample: initial plan, tick 0
+        assert h.node.k == 1 and h.node.fsw.started
+        yield h
     finally:
-        w.close()
-    if mode == "process":
-        assert not w._proc.is_alive()
-
-
-def test_initial_request_waits_and_uses_its_latency_and_budget():
-    inner = Inner()
-    w = AsyncGuidanceWorker(inner, lambda: 0.0, "thread")
-    try:
-        info = w.request(0.0, np.ones(14), latency_s=0.0, budget_s=7.0)
-        assert info is not None and info.accepted and info.release_t_s == 0.0
-        assert inner.store.offers[0][0].budget == 7.0 and not w.busy
-    finally:
-        w.close()
+        h.close()
 
 
 def test_stale_sample_and_config_checks():
     a = np.arange(16.0)
-    a[15] = 1.0
-    s = _stale(a)
-    assert s[15] == 0.0 and a[15] == 1.0 and np.array_equal(s[:15], a[:15])
+    a[S_VALID] = 1.0
+    s = stale_sample(a)
+    assert s[S_VALID] == 0.0 and a[S_VALID] == 1.0 and np.array_equal(s[:S_VALID], a[:S_VALID])
     with pytest.raises(ValueError, match="guidance"):
         FswNodeConfig(guidance="gpu").validate()
     with pytest.raises(ValueError, match="unknown guidance case"):
         FswNodeConfig(case="NoSuchCase").validate()
     with pytest.raises(ValueError, match="guidance_nice"):
         FswNodeConfig(guidance_nice=40).validate()
+    with pytest.raises(ValueError, match="mission_max_s"):
+        FswNodeConfig(mission_max_s=float("inf")).validate()
+    with pytest.raises(ValueError, match="max_catch_up_ticks"):
+        FswNodeConfig(max_catch_up_ticks=0).validate()
+
+
+BAD_TAGS = [(1.0e5, "out_of_mission_samples"), (1.0e12, "out_of_mission_samples"), (-0.5, "out_of_mission_samples"),
+            (250.0, "far_future_samples"), (0.0155, "off_grid_samples")]
+
+
+def test_a_bad_time_tag_runs_no_tick_and_is_counted_by_reason(harness):
+    node = harness.node
+    for t_s, reason in BAD_TAGS:
+        k, before = node.k, node.n[reason]
+        assert harness.feed(harness.datagram(t_s)) is not None       # a valid packet ...
+        assert node.k == k and node.n[reason] == before + 1          # ... whose tag is refused
+        harness.feed(harness.datagram(k / node.rate))                # and the flight goes on
+        assert node.k == k + 1
+    assert node.n.get("missed_ticks", 0) == 0
+
+
+def test_late_and_far_past_samples(harness):
+    node = harness.node
+    for i in range(1, 80):
+        harness.feed(harness.datagram(i / node.rate))
+    assert node.k == 80
+    harness.feed(harness.datagram(70 / node.rate, header_t_s=1.0))   # 10 ticks behind: late
+    harness.feed(harness.datagram(5 / node.rate, header_t_s=1.1))    # 75 behind (cap 50): far past
+    assert node.n["late_samples"] == 1 and node.n["far_past_samples"] == 1 and node.k == 80
+
+
+def test_catch_up_is_bounded_and_the_rest_of_a_long_gap_is_skipped(harness):
+    node = harness.node
+    node.anchor = (node.anchor[0] - 2.0, node.anchor[1])   # the own clock counted 2 s (200 ticks) of silence
+    j = 1 + 180
+    harness.feed(harness.datagram(j / node.rate))
+    assert node.n["missed_ticks"] == 50 and node.n["clock_jumps"] == 1 and node.n["skipped_ticks"] == 130
+    assert node.k == j + 1 and node.fsw.scheduler.tick_count == j + 1
+    assert node.fsw.t_s == pytest.approx((j + 1) / node.rate)
+
+
+def test_port_in_use_fails_before_any_worker_starts():
+    taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    taken.bind((LOOPBACK, 0))
+    port = taken.getsockname()[1]
+    threads = set(threading.enumerate())
+    try:
+        with pytest.raises(LinkError, match=f"cannot bind UDP {LOOPBACK}:{port}"):
+            run_fsw_node(FswNodeConfig(bind=(LOOPBACK, port), guidance="process", timeout_s=5.0))
+    finally:
+        taken.close()
+    assert mp.active_children() == [] and set(threading.enumerate()) <= threads

@@ -260,3 +260,28 @@ def test_copies_of_the_newest_never_trigger_a_resync():
     assert tr.classify(7) is None
     assert [tr.classify(7) for _ in range(20)] == [Reason.DUPLICATE] * 20
     assert tr.resyncs == 0 and tr.classify(8) is None
+
+
+def test_replayed_old_packets_never_rebaseline_the_window():
+    # in order, with their old time tags: a recording played back
+    tr = SequenceTracker(window=16, resync_after=3)
+    for s in range(100, 400):
+        assert tr.classify(s, 0.01 * s) is None
+    replay = [tr.classify(s, 0.01 * s) for s in range(100, 160)]
+    assert all(v is Reason.STALE for v in replay) and tr.resyncs == 0
+    assert tr.classify(400, 4.0) is None and tr.lost == 0
+    # without time tags, in any order but one by one: never a run of consecutive counts
+    tr = SequenceTracker(window=16, resync_after=3)
+    for s in range(1000, 1100):
+        tr.classify(s)
+    old = [5, 3, 9, 1, 40, 2, 7, 30, 11, 4] * 5
+    assert all(tr.classify(s) is Reason.STALE for s in old) and tr.resyncs == 0
+
+
+def test_a_restarted_sender_carrying_on_in_time_is_resynced():
+    tr = SequenceTracker(window=16, resync_after=3)
+    for s in range(5000, 5100):
+        tr.classify(s, 0.01 * (s - 5000))
+    t0 = 1.0
+    out = [tr.classify(s, t0 + 0.01 * s) for s in range(0, 5)]
+    assert out == [Reason.STALE, Reason.STALE, None, None, None] and tr.resyncs == 1

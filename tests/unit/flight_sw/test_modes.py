@@ -1,5 +1,12 @@
-"""flight_sw.modes: transitions in order, latched safe/touchdown, every transition logged."""
+"""flight_sw.modes: transitions in order, latched safe/touchdown, every transition logged; the terminal
+altitude is control.toml's (gnc.control.params.Terminal)."""
+import dataclasses
+
 from flight_sw.modes import Mode, ModeManager
+from gnc.control.params import load_control
+
+TERMINAL = load_control().terminal
+H_T = TERMINAL.altitude_m                     # the terminal phase's altitude (control.toml)
 
 BASE = dict(altitude_m=20000.0, sensors_ok=True, has_plan=False, plan_lost=False, ignite=False, touchdown=False,
             entry_timed_out=False)
@@ -12,10 +19,10 @@ def upd(mm, t, **kw):
 
 
 def test_nominal_sequence():
-    mm = ModeManager()
+    mm = ModeManager(TERMINAL)
     assert upd(mm, 0.0) == Mode.ENTRY
     assert upd(mm, 0.01, has_plan=True) == Mode.POWERED_DESCENT
-    assert upd(mm, 50.0, has_plan=True, altitude_m=1900.0, ignite=True) == Mode.TERMINAL
+    assert upd(mm, 50.0, has_plan=True, altitude_m=0.95 * H_T, ignite=True) == Mode.TERMINAL
     assert upd(mm, 60.0, has_plan=True, plan_lost=True) == Mode.TERMINAL        # terminal ignores the plan
     assert upd(mm, 65.0, touchdown=True) == Mode.TOUCHDOWN
     assert upd(mm, 66.0, sensors_ok=False) == Mode.TOUCHDOWN                    # latched
@@ -25,24 +32,24 @@ def test_nominal_sequence():
 
 
 def test_safe_responses():
-    mm = ModeManager()
+    mm = ModeManager(TERMINAL)
     upd(mm, 0.0, has_plan=True)
     assert upd(mm, 5.0, has_plan=True, sensors_ok=False) == Mode.SAFE
     assert upd(mm, 6.0, has_plan=True) == Mode.SAFE                              # latched
     assert "sensor" in mm.safe_reason
-    mm = ModeManager()
+    mm = ModeManager(TERMINAL)
     assert upd(mm, 12.0, entry_timed_out=True) == Mode.SAFE and "no accepted plan" in mm.safe_reason
-    mm = ModeManager()
+    mm = ModeManager(TERMINAL)
     upd(mm, 0.0, has_plan=True)
-    assert upd(mm, 70.0, has_plan=True, plan_lost=True, altitude_m=5000.0) == Mode.SAFE
+    assert upd(mm, 70.0, has_plan=True, plan_lost=True, altitude_m=H_T + 1.0) == Mode.SAFE
     assert "plan lost" in mm.safe_reason
-    mm = ModeManager()
+    mm = ModeManager(TERMINAL)
     upd(mm, 0.0, has_plan=True)
-    assert upd(mm, 70.0, has_plan=True, plan_lost=True, altitude_m=1500.0) == Mode.TERMINAL
+    assert upd(mm, 70.0, has_plan=True, plan_lost=True, altitude_m=H_T - 1.0) == Mode.TERMINAL
 
 
 def test_terminal_disabled_means_plan_end_is_safe():
-    mm = ModeManager(terminal_enabled=False)
+    mm = ModeManager(dataclasses.replace(TERMINAL, enabled=False))
     upd(mm, 0.0, has_plan=True)
-    assert upd(mm, 50.0, has_plan=True, ignite=True, altitude_m=100.0) == Mode.POWERED_DESCENT
-    assert upd(mm, 70.0, has_plan=True, plan_lost=True, altitude_m=100.0) == Mode.SAFE
+    assert upd(mm, 50.0, has_plan=True, ignite=True, altitude_m=0.1 * H_T) == Mode.POWERED_DESCENT
+    assert upd(mm, 70.0, has_plan=True, plan_lost=True, altitude_m=0.1 * H_T) == Mode.SAFE

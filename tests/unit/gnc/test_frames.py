@@ -52,3 +52,51 @@ def test_dcm_roundtrip_and_skew():
         np.testing.assert_allclose(quat_from_dcm_IB(dcm_IB(q)), q, atol=1e-10)
     a, b = np.array([1.0, 2.0, 3.0]), np.array([-0.5, 0.2, 4.0])
     np.testing.assert_allclose(skew(a) @ b, np.cross(a, b))
+
+
+# ---------------------------------------------------------------------------------------------- engine first
+def _axes(q):
+    C = dcm_IB(np.asarray(q, float))
+    return C[:, 0], C[:, 1], C[:, 2]
+
+
+@pytest.mark.parametrize("v", [(-850.0, -0.1, 950.0), (-300.0, 40.0, -20.0), (-1.0, 0.0, 0.0), (-5.0, 0.0, 200.0),
+                               (-10.0, 3.0, 0.0), (-0.2, -100.0, 0.0)])
+def test_engine_first_attitude_points_the_engine_into_the_velocity(v):
+    from gnc.frames import engine_first_attitude
+    q = engine_first_attitude(v)
+    assert q.shape == (4,) and abs(np.linalg.norm(q) - 1.0) < 1e-12 and q[3] >= 0.0
+    xb, yb, zb = _axes(q)
+    vv = np.asarray(v) / np.linalg.norm(v)
+    np.testing.assert_allclose(xb, -vv, atol=1e-12)               # alpha = pi: falling engine first
+    ref = np.array([0.0, 0.0, 1.0]) if abs(xb[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    np.testing.assert_allclose(yb, np.cross(ref, xb) / np.linalg.norm(np.cross(ref, xb)), atol=1e-12)
+    np.testing.assert_allclose(np.cross(xb, yb), zb, atol=1e-12)  # right-handed
+
+
+def test_engine_first_attitude_never_upside_down_and_falls_back_at_rest():
+    from gnc.frames import engine_first_attitude
+    xb, _, _ = _axes(engine_first_attitude((50.0, 3.0, -2.0)))     # rising: x_B stays up
+    np.testing.assert_allclose(xb, [1.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_array_equal(engine_first_attitude((0.0, 0.0, 0.0)), [0.0, 0.0, 0.0, 1.0])
+    fb = np.array([0.0, 0.6, 0.0, 0.8])
+    got = engine_first_attitude((0.0, 1e-9, 0.0), fb)
+    np.testing.assert_array_equal(got, fb)
+    assert got is not fb
+
+
+def test_dcm_elements_are_the_dcm_row_major():
+    from gnc.frames import dcm_IB_elements
+    for q in _random_quats(10, seed=3):
+        np.testing.assert_array_equal(np.array(dcm_IB_elements(q)).reshape(3, 3), dcm_IB(q))
+
+
+def test_guidance_cold_guess_uses_the_same_engine_first_attitude():
+    from gnc.frames import engine_first_attitude
+    from gnc.guidance.reference import cold_guess
+    x0 = np.zeros(14)
+    x0[0], x0[1:4], x0[4:7], x0[10] = 14000.0, (25000.0, 0.0, -15000.0), (-850.0, -0.1, 950.0), 1.0
+    xf = np.zeros(14)
+    xf[0], xf[10] = 8000.0, 1.0
+    X, _U, _s = cold_guess(x0, xf, 10, 60.0, 9.81, 7000.0, False, 8.0e5)
+    np.testing.assert_allclose(X[0, 7:11], engine_first_attitude(x0[4:7]), atol=1e-12)

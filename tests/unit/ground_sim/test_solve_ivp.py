@@ -19,7 +19,7 @@ from gnc.interfaces import ActuatorCommand
 from gnc.models.aerodata import interp2_smooth, load_aero_table
 from ground_sim.plant.config import Gust
 from ground_sim.plant.plant import Plant
-from ground_sim.replay import engine_first_attitude
+from gnc.frames import engine_first_attitude
 
 from gs_helpers import make_cfg, state
 

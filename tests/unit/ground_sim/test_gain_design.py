@@ -1,4 +1,4 @@
-"""gnc.control.design: linearisation, pole placement, margins, and the gain table it writes."""
+"""ground_sim.gain_design: linearisation, pole placement, margins, and the gain table it writes."""
 import math
 
 import numpy as np
@@ -6,10 +6,10 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from gnc.config import load_environment, load_vehicle
-from gnc.control import design
 from gnc.control.params import GainTable, load_control, load_gains
 from gnc.frames import quat_from_axis_angle, quat_mul
 from gnc.models.dynamics import I_Q, I_W, NX, dynamics, pack_params
+from ground_sim import gain_design as design
 
 VEH = load_vehicle()
 ENV = load_environment()
@@ -143,7 +143,8 @@ def test_low_authority_lowers_the_bandwidth():
 
 def test_shipped_gain_table_is_the_tools_output():
     g = load_gains(control=CTL)
-    assert "gnc.control.design" in g.source
+    # written by the tool, named by the module path it had when it ran
+    assert g.source.startswith(("ground_sim.gain_design,", "gnc.control.design,"))
     assert len(g.altitude_m) == CTL.design.points
     assert all(k > 0 for k in g.kp_pitch + g.ki_pitch + g.kd_pitch)
 

@@ -3,7 +3,7 @@ the gain-scheduled PID gains (paper Figure 2: *a reference trajectory correspond
 stored offline and used through the RLV linear model to tune the scheduled PID controllers by sampling the
 system in n different points according to the altitude*).
 
-Run ``python -m gnc.control.design [--config control.toml] [--out gains.toml] [--case NAME] [--points N]``;
+Run ``python -m ground_sim.gain_design [--config control.toml] [--out gains.toml] [--case NAME] [--points N]``;
 it solves the design case's guidance problem (cold), designs the gains and writes the gain table together
 with a ``[design]`` record of everything it was run with (settings, linear models, poles, margins).
 
@@ -230,7 +230,7 @@ def design_gains(t, X, U, control: Control, vehicle=None, env=None) -> tuple[Gai
         kd_pitch=tuple(r["pitch"]["kd"] for r in rows),
         kp_yaw=tuple(r["yaw"]["kp"] for r in rows), ki_yaw=tuple(r["yaw"]["ki"] for r in rows),
         kd_yaw=tuple(r["yaw"]["kd"] for r in rows),
-        source=f"gnc.control.design, case {d.case}, K = {d.nodes}, {d.points} points, method {d.method}")
+        source=f"ground_sim.gain_design, case {d.case}, K = {d.nodes}, {d.points} points, method {d.method}")
     table.validate()
     record = {"settings": asdict(d), "aero_feedforward": control.pid.aero_feedforward,
               "aero_uncertainty": AERO_UNCERTAINTY, "points": rows,
@@ -262,7 +262,7 @@ def _fmt(v) -> str:
 def write_gain_table(path: str | Path, table: GainTable, record: dict) -> Path:
     """Write ``[gains]`` (read by :func:`gnc.control.params.load_gains`) and the ``[design]`` record."""
     path = Path(path)
-    lines = ["# PID gain schedule written by `python -m gnc.control.design` -- do not edit by hand, re-run the tool.",
+    lines = ["# PID gain schedule written by `python -m ground_sim.gain_design` -- do not edit by hand, re-run the tool.",
              f"# {time.strftime('%Y-%m-%d %H:%M:%S')}; units: kp 1/s^2, ki 1/s^3, kd 1/s "
              "(alpha_cmd = kp e + ki int e + kd de, M = J_N alpha_cmd)", "[gains]"]
     for name in ("altitude_m", "kp_pitch", "ki_pitch", "kd_pitch", "kp_yaw", "ki_yaw", "kd_yaw", "source"):
@@ -304,7 +304,7 @@ def reference_trajectory(case: str, nodes: int):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m gnc.control.design", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m ground_sim.gain_design", description=__doc__.split("\n\n")[0])
     ap.add_argument("--config", type=Path, default=None, help="control TOML (default: gnc/control/data/control.toml)")
     ap.add_argument("--out", type=Path, default=None, help="gain table to write (default: the shipped gains.toml)")
     ap.add_argument("--case", default=None, help="override the design case")
@@ -323,7 +323,7 @@ def main(argv=None) -> int:
         table, record = design_gains(t, X, U, control)
         out = write_gain_table(args.out or gains_path(), table, record)
     except (ValueError, RuntimeError, FileNotFoundError) as exc:
-        print(f"gnc.control.design: error: {exc}", file=sys.stderr)
+        print(f"ground_sim.gain_design: error: {exc}", file=sys.stderr)
         return 2
     summary = {"out": str(out), "case": control.design.case, "guidance_status": res.status,
                "points": len(table.altitude_m), "all_margins_met": record["all_margins_met"],

@@ -57,29 +57,30 @@ def test_all_shipped_profiles_load():
         assert (n == "fsw_restart") == p.restart.active
 
 
-def test_process_restart_field(tmp_path):
+BAD_PROFILES = [
+    ('[profile]\nname = "r"\n[profile.restart]\nprocess = "plant"\nat_s = 3.0\n', "plant restart is not meaningful"),
+    ('[profile]\nname = "r"\n[profile.restart]\nprocess = "fsw"\nat_s = 0.0\n', "at_s"),
+    ("[profile]\nname='x'\n[profile.sensor]\nloss_probability = 1.5\n",
+     r"bad\.toml.*profile\.sensor.*loss_probability"),
+    ("[profile]\nname='x'\n[profile.command]\nlos_probability = 0.1\n", "unknown field"),
+    ("[profile]\nname='x'\n[profile.sensor]\nstalls = [{at_s = 1.0, duration_s = 0.0}]\n", "duration_s"),
+]
+
+
+def test_process_restart_field():
     p = load_profile("fsw_restart")
     assert (p.restart.process, p.restart.at_s) == ("fsw", 40.0)
-    f = tmp_path / "r.toml"
-    f.write_text('[profile]\nname = "r"\n[profile.restart]\nprocess = "plant"\nat_s = 3.0\n')
-    with pytest.raises(ConfigError, match="plant restart is not meaningful"):
-        load_profile(f)
-    f.write_text('[profile]\nname = "r"\n[profile.restart]\nprocess = "fsw"\nat_s = 0.0\n')
-    with pytest.raises(ConfigError, match="at_s"):
-        load_profile(f)
 
 
-def test_profile_errors_name_file_and_field(tmp_path):
+@pytest.mark.parametrize("text, match", BAD_PROFILES)
+def test_profile_errors_name_file_and_field(tmp_path, text, match):
     f = tmp_path / "bad.toml"
-    f.write_text("[profile]\nname='x'\n[profile.sensor]\nloss_probability = 1.5\n")
-    with pytest.raises(ConfigError, match=r"bad\.toml.*profile\.sensor.*loss_probability"):
+    f.write_text(text)
+    with pytest.raises(ConfigError, match=match):
         load_profile(f)
-    f.write_text("[profile]\nname='x'\n[profile.command]\nlos_probability = 0.1\n")
-    with pytest.raises(ConfigError, match="unknown field"):
-        load_profile(f)
-    f.write_text("[profile]\nname='x'\n[profile.sensor]\nstalls = [{at_s = 1.0, duration_s = 0.0}]\n")
-    with pytest.raises(ConfigError, match="duration_s"):
-        load_profile(f)
+
+
+def test_shipped_profile_lookup():
     with pytest.raises(ConfigError, match="no shipped profile"):
         load_profile("does-not-exist")
     assert load_profile("loss", seed=42).seed == 42
