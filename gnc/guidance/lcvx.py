@@ -32,9 +32,13 @@ __all__ = ["LcvxProblem", "LcvxSolution", "solve_lcvx", "solve_at_tf", "initial_
            "problem_from_guidance", "OBJECTIVES", "STATUSES"]
 
 OBJECTIVES = ("fuel", "landing-error")
-STATUSES = ("converged", "infeasible", "solver-failed", "invalid-input")
+#: converged: a self-consistent plan (fixed point settled); unsettled: a plan whose linearised drag did not
+#: settle (returned, not to be flown); infeasible: no t_f admits a plan; invalid-input: see the message
+STATUSES = ("converged", "unsettled", "infeasible", "invalid-input")
 GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-FIXED_POINT_MAX = 6        # re-solves at the optimum, at most
+FIXED_POINT_MAX = 8        # re-solves at the optimum, at most
+SCAN = (0.6, 0.8, 1.0, 1.25, 1.6)    # first look at t_f around the guess (the fuel is not unimodal in t_f:
+SCAN_WIDE = (0.4, 2.3, 3.2)          # a long and a short, drag-braked branch -- test_lcvx_search)
 TOL_TF = 1e-2              # relative width of the final t_f bracket (the fuel is flat there: test_lcvx_search)
 
 
@@ -142,6 +146,8 @@ class _Planner:
     def solve(self, t_f, ref, free, objective, d_max=0.0) -> tuple[float, SocpResult]:
         sp_ = self.socp[free]
         sp_.set_objective(objective)
+        if objective == "landing-error":      # the distance itself is minimised: no bound on it
+            d_max = 1e3 * sp_.sc.L
         res = sp_.solve(t_f, ref, d_max, self.prob.rf_m[1:])
         self.times.append(res.solve_time_s)
         if not res.feasible:
@@ -158,7 +164,8 @@ class _Planner:
         return evaluate_reference(self.prob, r, v, m)
 
     def search(self, ref, free, objective, d_max=0.0, t_start=None, stop_below=-math.inf, tol_rel=TOL_TF):
-        """Bracket, then golden-section search of t_f for the least cost (``inf`` where infeasible).
+        """Scan, bracket, then parabolic / golden-section search of t_f for the least cost (``inf`` where
+        infeasible).  The scan (:data:`SCAN` times the start) picks the branch; the bracket is its neighbours.
 
         Each evaluation is a short fixed point: one solve with the exogenous terms of the nearest t_f solved so
         far, one re-solve with the terms of that solution (drag depends on t_f strongly enough that a reference
@@ -178,10 +185,9 @@ class _Planner:
                 r1 = r0
                 if res.feasible:
                     r1 = self.reference(res, free)
-                    cost2, res2 = self.solve(t, r1, free, objective, d_max)
-                    if res2.feasible:     # else keep the first solve (marginal cases near the fuel limit)
-                        cost, res = cost2, res2
-                    else:
+                    # infeasible with its own terms: the first plan leaned on drag it will not get -> infeasible
+                    cost, res = self.solve(t, r1, free, objective, d_max)
+                    if not res.feasible:
                         r1 = r0
                 memo[t] = (cost, res, r1)
             return memo[t][0]
@@ -192,26 +198,30 @@ class _Planner:
             return t, memo[t][0], (memo[t][1] if ok else None), memo[t][2]
 
         t0 = min(max(t_start or p.tf_guess_s, lo), hi)
-        b = t0
-        if not math.isfinite(f(b)):                 # scan outwards for a feasible start
-            for fac in (1.3, 0.75, 1.7, 0.55, 2.3, 0.4, 3.2):
-                b = min(max(t0 * fac, lo), hi)
-                if math.isfinite(f(b)):
+        grid = sorted({min(max(t0 * fac, lo), hi) for fac in SCAN})
+        vals = [f(t) for t in grid]
+        if not any(math.isfinite(v) for v in vals):      # nothing feasible near the guess: look wider
+            for fac in SCAN_WIDE:
+                if math.isfinite(f(t0 * fac)):
                     break
             else:
                 return best()
-        if f(b) <= stop_below:
+            grid = sorted(memo)
+            vals = [memo[t][0] for t in grid]
+        i = int(np.argmin(vals))
+        if vals[i] <= stop_below:
             return best()
-        h = 0.1 * b
-        a, c = b - h, b + h
-        if f(c) < f(b):                             # expand forwards
-            while f(c) < f(b) and c < hi:
-                a, b, c = b, c, min(c + (c - a) / GOLDEN, hi)
-        elif f(a) < f(b):                           # expand backwards
-            while f(a) < f(b) and a > lo:
-                c, b, a = b, a, max(a - (c - a) / GOLDEN, lo)
-        if f(b) <= stop_below:
+        while i == 0 and grid[0] > lo:                   # the least cost at an edge of the scan: extend it
+            grid.insert(0, max(grid[0] * SCAN[1], lo))
+            vals.insert(0, f(grid[0]))
+            i = 0 if vals[0] < vals[1] else 1
+        while i == len(grid) - 1 and grid[-1] < hi:
+            grid.append(min(grid[-1] / SCAN[1], hi))
+            vals.append(f(grid[-1]))
+            i = len(grid) - 1 if vals[-1] < vals[-2] else len(grid) - 2
+        if i == 0 or i == len(grid) - 1 or vals[i] <= stop_below:
             return best()
+        a, b, c = grid[i - 1], grid[i], grid[i + 1]
         while c - a > tol_rel * b:                  # parabolic step through (a, b, c), golden when it fails
             x = _parabola_vertex(a, b, c, f(a), f(b), f(c))
             if not (a < x < c) or abs(x - b) < 0.25 * tol_rel * b:
@@ -226,17 +236,26 @@ class _Planner:
 
     def fixed_point(self, t_f, ref, free, objective, d_max, iters, tol_w, first=None):
         """Re-solve at ``t_f`` with the terms of the previous solution (``first``: the solve of ``ref`` at
-        ``t_f`` if already done) until they move by less than ``tol_w``: ``(cost, res, ref, change)``."""
+        ``t_f`` if already done) until the plan's own terms differ from the ones it was planned with by less
+        than ``tol_w``: ``(cost, res, ref, change)``.
+
+        Where the change does not contract (a burn hopping between two nodes from one iterate to the next --
+        a 2-cycle of near-equal plans), the next terms are evaluated on the mean of the last two plans."""
         cost, res = first if first is not None else self.solve(t_f, ref, free, objective, d_max)
-        change = math.inf
+        change, last, prev = math.inf, math.inf, None
         for _ in range(iters):
             if res is None or not res.feasible:
                 break
-            new = self.reference(res, free)
+            traj = self.trajectory(res, free)[:3]
+            new = evaluate_reference(self.prob, *traj)
             change = float(np.max(np.abs(new.w - ref.w)))
-            ref = new
             if change < tol_w:
+                ref = new
                 break
+            if prev is not None and change > 0.5 * last:
+                traj = tuple(0.5 * (a + b) for a, b in zip(traj, prev))
+                new = evaluate_reference(self.prob, *traj)
+            prev, last, ref = traj, change, new
             cost, res = self.solve(t_f, ref, free, objective, d_max)
         return cost, res, ref, change
 
@@ -290,36 +309,47 @@ def solve_lcvx(prob: LcvxProblem, objective: str = "fuel", K: int | None = None,
     if why:
         return _empty_solution("invalid-input", why, objective, None if not isinstance(prob, LcvxProblem) else prob)
     pl = _Planner(prob)
-    ref = evaluate_reference(prob, *straight_line_reference(prob))
+    ref = evaluate_reference(prob, *straight_line_reference(prob)).evaluated_only()
     reachable, free, d_max, message, t_start = None, False, 0.0, "", None
     if objective == "landing-error":
+        # Blackmore's first problem lands on the target whenever it is reachable, and its second is then the
+        # minimum-fuel problem to it: try that first, it decides the common case in one search
+        sol = _fuel_plan(pl, prob, ref, False, 0.0, None, tol_w, objective, "", True, t0)
+        if sol.converged:
+            return sol
         d_tol = max(1e-6 * pl.socp[True].sc.L, 0.05)       # the target itself counts as reached (m)
         t_b, d_b, res_b, ref = pl.search(ref, True, "landing-error", stop_below=d_tol)
-        if res_b is None:
+        if res_b is not None:
+            d_b, res_b, ref, change = pl.fixed_point(t_b, ref, True, "landing-error", 0.0, FIXED_POINT_MAX, tol_w)
+            if res_b.feasible and d_b > d_tol:     # the terms moved: search again from the fixed point's terms
+                t2, d2, res2, ref2 = pl.search(ref, True, "landing-error", t_start=t_b, stop_below=d_tol)
+                if res2 is not None and d2 < d_b:
+                    t_b, d_b, ref = t2, d2, ref2
+        if res_b is None or not res_b.feasible:
             return _no_plan(pl, prob, objective, "no landing possible at any final time in "
                             f"[{prob.tf_min_s:g}, {prob.tf_max_s:g}] s (fuel, thrust or glide slope)", t0)
-        d_fp, res_fp, ref_fp, _ = pl.fixed_point(t_b, ref, True, "landing-error", 0.0, FIXED_POINT_MAX, tol_w)
-        if res_fp is not None and res_fp.feasible:
-            d_b, ref = d_fp, ref_fp
-        if d_b > d_tol:       # the terms moved: search again from the fixed point's reference
-            t2, d2, res2, ref2 = pl.search(ref, True, "landing-error", t_start=t_b, stop_below=d_tol)
-            if res2 is not None and d2 <= d_b:
-                t_b, d_b, ref = t2, d2, ref2
         reachable = bool(d_b <= d_tol)
         if not reachable:
             free, d_max = True, d_b * (1 + 1e-4) + 1e-3
             message = f"target out of reach: nearest landing point {d_b:.1f} m from it"
         t_start = t_b
+    return _fuel_plan(pl, prob, ref, free, d_max, t_start, tol_w, objective, message, reachable, t0)
+
+
+def _fuel_plan(pl, prob, ref, free, d_max, t_start, tol_w, objective, message, reachable, t0) -> LcvxSolution:
+    """Minimum fuel to the target (``free`` False) or to within ``d_max`` of it: search, then fixed point."""
     t_b, cost, res_b, ref = pl.search(ref, free, "fuel", d_max, t_start=t_start)
     if res_b is None:
         return _no_plan(pl, prob, objective, "no feasible final time" + (f" ({message})" if message else ""), t0)
     cost, res, ref, change = pl.fixed_point(t_b, ref, free, "fuel", d_max, FIXED_POINT_MAX, tol_w)
-    if res is None or not res.feasible:     # marginal case: the search's own plan stands
-        res, change = res_b, math.inf
+    status = "converged"
+    if not res.feasible:
+        res, change, status = res_b, math.inf, "unsettled"
         message = (message + "; " if message else "") + f"fixed point infeasible at t_f = {t_b:.2f} s"
     elif change >= 10 * tol_w:
+        status = "unsettled"
         message = (message + "; " if message else "") + f"drag fixed point not settled ({change:.2g} m/s^2)"
-    return _package(pl, prob, objective, res, free, "converged", message or "ok", reachable, change, t0)
+    return _package(pl, prob, objective, res, free, status, message or "ok", reachable, change, t0)
 
 
 def solve_at_tf(prob: LcvxProblem, t_f: float, objective: str = "fuel", tol_w: float = 1e-2,
@@ -346,7 +376,7 @@ def solve_at_tf(prob: LcvxProblem, t_f: float, objective: str = "fuel", tol_w: f
         return _empty_solution("invalid-input", why, str(objective), prob)
     pl = _Planner(prob)
     free = objective == "landing-error"
-    ref = evaluate_reference(prob, *straight_line_reference(prob))
+    ref = evaluate_reference(prob, *straight_line_reference(prob)).evaluated_only()
     _c, res, _ref, change = pl.fixed_point(float(t_f), ref, free, objective, 0.0, iters, tol_w)
     if not res.feasible:
         return _no_plan(pl, prob, objective, f"SOCP {res.status} at t_f = {t_f:g} s", t0)

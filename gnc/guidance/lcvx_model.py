@@ -112,6 +112,12 @@ class Reference:
     aoa_dir: np.ndarray    # (K, 3) unit -v_ref where the AoA cone is active, else anything
     aoa_cos: np.ndarray    # (K,) cos(alpha_max) where active, -1 (inactive: implied by |u| <= sigma) else
 
+    def evaluated_only(self) -> "Reference":
+        """The same terms with the drag Jacobians zeroed: drag evaluated on the reference, not linearised (the
+        first solve, from a guess that is no trajectory: a linearisation about it is exploited far from it --
+        rho linear in h goes negative a scale height above -- and its fixed point goes infeasible)."""
+        return replace(self, jac_v=np.zeros_like(self.jac_v), jac_h=np.zeros_like(self.jac_h))
+
 
 def straight_line_reference(prob: LcvxProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(r (K,3), v (K,3), m (K)): straight lines between the boundary conditions, mass down to the middle of

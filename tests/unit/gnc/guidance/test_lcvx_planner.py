@@ -120,3 +120,22 @@ def test_bad_input_is_a_status_not_an_exception(change, reason):
 
 def test_unknown_objective_is_invalid_input():
     assert solve_lcvx(table2(K=10), "fastest").status == "invalid-input"
+
+
+def test_landing_error_lands_at_the_nearest_reachable_point_when_the_pad_is_not():
+    """2 km up, 15 km short of the pad: the 10-degree glide slope about any landing point within reach of
+    the start's altitude excludes the pad; the nearest admissible point is 15 km - 2 km / tan(10 deg) =
+    3657.4 m short of it (the start sits on that cone), and the dynamics reach it."""
+    prob = table2(K=20).with_(r0_m=(2000.0, 0.0, -15000.0), v0_m_s=(-50.0, 0.0, 100.0), tf_guess_s=40.0)
+    assert solve_lcvx(prob, "fuel").status == "infeasible"
+    sol = solve_lcvx(prob, "landing-error")
+    assert sol.status in ("converged", "unsettled") and sol.reachable is False
+    bound = 15000.0 - 2000.0 / math.tan(prob.glide_slope_rad)
+    assert sol.landing_error_m == pytest.approx(bound, abs=2.0)
+    assert abs(sol.landing_point_m[1]) < 1.0 and sol.landing_point_m[2] < 0      # short of the pad, on the line
+    assert "out of reach" in sol.message
+    assert sol.defects["position_m"] < 10.0 and sol.defects["velocity_m_s"] < 3.0
+    # a target 1 % closer to the pad than the reported point is out of reach; the point itself is not
+    lp = sol.landing_point_m
+    closer = prob.with_(rf_m=(0.0, 0.0, lp[2] * 0.99))
+    assert solve_lcvx(closer, "fuel").status == "infeasible"

@@ -1,0 +1,64 @@
+"""initial_guess_6dof: the LCvx plan in the 6-DoF guidance's state / control layout."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gnc.frames import dcm_IB, tilt_angle
+from gnc.guidance.lcvx import initial_guess_6dof, lcvx_reference
+from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX
+
+from lcvx_helpers import guidance_problem
+
+
+@pytest.fixture(scope="module")
+def guess():
+    gp = guidance_problem(20)
+    X, U, sigma, sol = lcvx_reference(gp)
+    return gp, X, U, sigma, sol
+
+
+def test_layout_and_boundary_values(guess):
+    gp, X, U, sigma, sol = guess
+    assert X.shape == (gp.K, NX) and U.shape == (gp.K, NU)
+    x0 = gp.initial_state()[0]
+    assert np.allclose(X[0, [I_M, I_R, I_R + 1, I_R + 2, I_V, I_V + 1, I_V + 2]],
+                       x0[[I_M, I_R, I_R + 1, I_R + 2, I_V, I_V + 1, I_V + 2]])
+    assert np.allclose(X[-1, I_Q:I_Q + 4], gp.final_state()[I_Q:I_Q + 4])
+    assert sigma == pytest.approx(sol.t_f)
+    assert np.allclose(np.linalg.norm(X[:, I_Q:I_Q + 4], axis=1), 1.0)
+
+
+def test_body_x_along_the_thrust_and_within_the_limits(guess):
+    gp, X, U, sigma, sol = guess
+    T = np.linalg.norm(U, axis=1)
+    lit = T > 1e-3 * gp.vehicle.engine.thrust_max_n
+    # the thrust is the plan's, rotated into the body frame
+    for k in range(gp.K):
+        assert np.allclose(dcm_IB(X[k, I_Q:I_Q + 4]) @ U[k], sol.T_I[k], atol=1e-6 * gp.vehicle.engine.thrust_max_n)
+    inner = lit.copy()
+    inner[-1] = False
+    assert np.all(np.linalg.norm(U[inner, 1:], axis=1) <= 1e-6 * T[inner])      # along x_B
+    gimbal = math.radians(gp.vehicle.engine.gimbal_max_deg)
+    assert np.arccos(U[-1, 0] / T[-1]) <= gimbal + 1e-6                          # upright, within the gimbal
+    tilt = np.array([tilt_angle(q) for q in X[:, I_Q:I_Q + 4]])
+    assert np.all(tilt <= math.radians(gp.vehicle.limits.tilt_max_deg) + 1e-6)
+    w = np.linalg.norm(X[:, I_W:I_W + 3], axis=1)
+    assert np.all(w <= math.radians(gp.vehicle.limits.omega_max_deg_s) + 1e-9)
+    assert np.all(X[:, I_W] == 0.0)
+
+
+def test_public_wrapper_matches():
+    gp = guidance_problem(20)
+    X, U, sigma = initial_guess_6dof(gp)
+    assert X.shape == (gp.K, NX) and np.isfinite(sigma)
+
+
+def test_no_plan_gives_none_and_the_reason():
+    gp = guidance_problem(20)
+    x0 = gp.initial_state()[0].copy()
+    x0[I_M] = np.nan
+    X, U, sigma, sol = lcvx_reference(gp, x0, q0_fixed=False)
+    assert X is None and sol.status == "invalid-input"
