@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 
 from gnc.models.atmosphere import atmosphere_state
 from gnc.models.dynamics import (I_M, I_R, I_V, P_AE, P_ATM, P_HSCALE, P_ISP_G0, P_P0, P_RHO0, P_SREF,
@@ -129,41 +130,50 @@ def straight_line_reference(prob: LcvxProblem) -> tuple[np.ndarray, np.ndarray, 
     return r, v, m
 
 
+@njit(cache=True)
+def atmosphere_arrays(params, h, rho, drho, P, g):
+    """rho, d rho / dh, P_amb (US76 / exponential / none) and g(h) (Eq. 3) at every altitude of ``h``."""
+    for i in range(h.size):
+        rho[i], drho[i], P[i], _dp, _a = atmosphere_state(int(params[P_ATM]), h[i], params[P_RHO0], params[P_P0],
+                                                          params[P_HSCALE])
+        g[i] = gravity(h[i], params)[0]
+
+
+def _atmosphere(prob: LcvxProblem, h: np.ndarray):
+    h = np.ascontiguousarray(h, dtype=float)
+    rho, drho, P, g = (np.empty(h.size) for _ in range(4))
+    atmosphere_arrays(prob.params, h, rho, drho, P, g)
+    return rho, drho, P, g
+
+
 def drag_acceleration(prob: LcvxProblem, r: np.ndarray, v: np.ndarray, m: np.ndarray) -> np.ndarray:
     """Eq. 15 drag per unit mass ``-1/2 rho |v| S c_ax v / m`` at each row (m/s^2)."""
-    p = prob.params
-    out = np.empty_like(v)
-    k = 0.5 * p[P_SREF] * prob.c_ax
-    for i in range(v.shape[0]):
-        rho = atmosphere_state(int(p[P_ATM]), float(r[i, 0]), p[P_RHO0], p[P_P0], p[P_HSCALE])[0]
-        out[i] = -k * rho * np.linalg.norm(v[i]) * v[i] / m[i]
-    return out
+    rho = _atmosphere(prob, r[:, 0])[0]
+    k = 0.5 * prob.params[P_SREF] * prob.c_ax
+    return (-k * rho * np.linalg.norm(v, axis=1) / m)[:, None] * v
 
 
 def evaluate_reference(prob: LcvxProblem, r: np.ndarray, v: np.ndarray, m: np.ndarray) -> Reference:
     """The exogenous terms of the SOCP on the reference ``(r, v, m)`` (rows = nodes)."""
     p = prob.params
     K = r.shape[0]
-    w = drag_acceleration(prob, r, v, m)
-    jv, jh = np.zeros((K, 3, 3)), np.zeros((K, 3))
+    rho, drho, P, g = _atmosphere(prob, r[:, 0])
     kd = 0.5 * p[P_SREF] * prob.c_ax
-    P = np.empty(K)
+    s = np.maximum(np.linalg.norm(v, axis=1), 1e-9)
+    # Eq. 15 and its linearisation: d(-k rho |v| v / m)/dv, d(.)/dh
+    w = (-kd * rho * s / m)[:, None] * v
+    jv = (-kd * rho / m)[:, None, None] * (s[:, None, None] * np.eye(3) + v[:, :, None] * v[:, None, :] / s[:, None, None])
+    jh = (-kd * drho * s / m)[:, None] * v
+    w[:, 0] -= g
     rho_min = np.full(K, prob.thrust_min_n)
+    if prob.thrust_vac_min_n > 0.0:
+        rho_min = np.maximum(rho_min, prob.thrust_vac_min_n - p[P_AE] * P)
     aoa_dir = np.tile([1.0, 0.0, 0.0], (K, 1))
     aoa_cos = np.full(K, -1.0)
-    for k in range(K):
-        h = float(r[k, 0])
-        rho, drho, P[k], _dp, _a = atmosphere_state(int(p[P_ATM]), h, p[P_RHO0], p[P_P0], p[P_HSCALE])
-        s = float(np.linalg.norm(v[k]))
-        if s > 1e-9:     # Eq. 15 linearised: d(-k rho |v| v / m)/dv and /dh
-            jv[k] = -kd * rho / m[k] * (s * np.eye(3) + np.outer(v[k], v[k]) / s)
-            jh[k] = -kd * drho * s * v[k] / m[k]
-        w[k, 0] -= gravity(h, p)[0]
-        if prob.thrust_vac_min_n > 0.0:
-            rho_min[k] = max(rho_min[k], prob.thrust_vac_min_n - p[P_AE] * P[k])
-        if prob.aoa_enabled and s > 1e-6 and 0.5 * rho * s * s > prob.q_max_pa:
-            aoa_dir[k] = -v[k] / s
-            aoa_cos[k] = math.cos(prob.alpha_max_rad)
+    if prob.aoa_enabled:
+        on = (s > 1e-6) & (0.5 * rho * s * s > prob.q_max_pa)
+        aoa_dir[on] = -v[on] / s[on, None]
+        aoa_cos[on] = math.cos(prob.alpha_max_rad)
     return Reference(w, jv, jh, np.array(v, dtype=float), np.array(r[:, 0], dtype=float), P, np.log(m), rho_min,
                      aoa_dir, aoa_cos)
 
@@ -171,15 +181,14 @@ def evaluate_reference(prob: LcvxProblem, r: np.ndarray, v: np.ndarray, m: np.nd
 def point_mass_rhs(prob: LcvxProblem, y: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Exact point-mass dynamics ``dy/dt`` of ``y = [r, v, m]`` (rows) under thrust per unit mass ``u``."""
     p = prob.params
-    out = np.empty_like(y)
     r, v, m = y[:, 0:3], y[:, 3:6], y[:, 6]
+    rho, _drho, P, g = _atmosphere(prob, r[:, 0])
+    k = 0.5 * p[P_SREF] * prob.c_ax
+    out = np.empty_like(y)
     out[:, 0:3] = v
-    out[:, 3:6] = u + drag_acceleration(prob, r, v, m)
-    for i in range(y.shape[0]):
-        h = float(r[i, 0])
-        out[i, 3] -= gravity(h, p)[0]
-        P = atmosphere_state(int(p[P_ATM]), h, p[P_RHO0], p[P_P0], p[P_HSCALE])[2]
-        out[i, 6] = -(m[i] * np.linalg.norm(u[i]) + p[P_AE] * P) / p[P_ISP_G0]
+    out[:, 3:6] = u + (-k * rho * np.linalg.norm(v, axis=1) / m)[:, None] * v
+    out[:, 3] -= g
+    out[:, 6] = -(m * np.linalg.norm(u, axis=1) + p[P_AE] * P) / p[P_ISP_G0]
     return out
 
 

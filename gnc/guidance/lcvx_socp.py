@@ -72,27 +72,31 @@ class SocpResult:
 
 
 class _Rows:
-    """Collects triplets and the right-hand side block by block (row order = cone order)."""
+    """Collects triplets and the right-hand side block by block (row order = cone order).  With
+    ``values_only`` (every assembly after the first: the pattern is fixed) only the values are kept."""
 
-    def __init__(self):
+    def __init__(self, values_only: bool = False):
         self.r, self.c, self.v, self.b = [], [], [], []
+        self.values_only = values_only
         self.m = 0
         self.cones = []
 
     def block(self, n_rows: int, entries, b, cone):
-        """``entries``: list of (row offsets (n,), columns (n,), values (n,)) within this block."""
+        """``entries``: list of (row offsets, columns (n,), values (n,) or scalar) within this block."""
         for ro, co, va in entries:
-            ro = np.broadcast_to(np.asarray(ro, dtype=np.int64), np.shape(co))
-            self.r.append(self.m + ro)
-            self.c.append(np.asarray(co, dtype=np.int64))
-            self.v.append(np.broadcast_to(np.asarray(va, dtype=float), np.shape(co)))
-        self.b.append(np.broadcast_to(np.asarray(b, dtype=float), (n_rows,)))
+            n = np.size(co)
+            self.v.append(np.full(n, va, dtype=float) if np.ndim(va) == 0 else np.asarray(va, dtype=float))
+            if not self.values_only:
+                self.r.append(self.m + np.broadcast_to(np.asarray(ro, dtype=np.int64), (n,)))
+                self.c.append(np.asarray(co, dtype=np.int64).reshape(n))
+        self.b.append(np.full(n_rows, b, dtype=float) if np.ndim(b) == 0 else np.asarray(b, dtype=float))
         self.m += n_rows
-        self.cones.extend(cone)
+        if not self.values_only:
+            self.cones.extend(cone)
 
     def arrays(self):
-        return (np.concatenate(self.r), np.concatenate(self.c), np.concatenate(self.v).astype(float),
-                np.concatenate(self.b).astype(float))
+        rc = (np.concatenate(self.r), np.concatenate(self.c)) if not self.values_only else (None, None)
+        return rc[0], rc[1], np.concatenate(self.v), np.concatenate(self.b)
 
 
 class LcvxSocp:
@@ -138,7 +142,7 @@ class LcvxSocp:
         L, V, A = sc.L, sc.V, sc.A
         c_ex = p.exhaust_speed
         dt = t_f / (K - 1)
-        R = _Rows()
+        R = _Rows(values_only=self._perm is not None)
         k = np.arange(K - 1)
         col = self.col
         ae = float(p.params[1])        # P_AE: 0 without back pressure
@@ -176,7 +180,8 @@ class LcvxSocp:
             R.block(6, [(idx, col(N, IV + idx), 1.0), (3 + idx, col(N, IR + idx), 1.0)],
                     np.concatenate([vf, rf]), [])
         n_zero = R.m
-        R.cones.append(clarabel.ZeroConeT(n_zero))
+        if not R.values_only:
+            R.cones.append(clarabel.ZeroConeT(n_zero))
         # --- NONNEG
         kk = np.arange(K)
         mu_max = p.thrust_max_n / A * np.exp(-ref.z)
@@ -191,7 +196,8 @@ class LcvxSocp:
         if self.free:
             R.block(1, [(0, [self.i_d], 1.0)], d_max / L, [])
             n_nonneg += 1
-        R.cones.append(clarabel.NonnegativeConeT(n_nonneg))
+        if not R.values_only:
+            R.cones.append(clarabel.NonnegativeConeT(n_nonneg))
         # --- SOC: thrust |u| <= sigma
         ent = [(4 * kk, col(kk, IS), -1.0)] + [(4 * kk + 1 + i, col(kk, IU + i), -1.0) for i in range(3)]
         R.block(4 * K, ent, 0.0, [clarabel.SecondOrderConeT(4)] * K)

@@ -21,6 +21,10 @@ def register(sub) -> None:
     p.add_argument("--budget", type=float, default=None, help="wall-clock budget in seconds (default: settings)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=Path, default=None, help="write trajectory.csv, solution.json and plots here")
+    p.add_argument("--planner", choices=("scvx", "lcvx"), default="scvx",
+                   help="scvx: the 6-DoF SCvx guidance (default); lcvx: the 3-DoF lossless-convexification plan")
+    p.add_argument("--objective", choices=("fuel", "landing-error"), default="fuel",
+                   help="lcvx only: minimum fuel, or minimum landing error then fuel (Blackmore et al. 2010)")
     p.set_defaults(func=run)
 
 
@@ -105,6 +109,9 @@ def write_artefacts(out: Path, problem: GuidanceProblem, res: GuidanceResult, su
 
 def run(args) -> int:
     from ground_sim.cli import emit
+    if getattr(args, "planner", "scvx") == "lcvx":
+        from ground_sim.commands.solve_lcvx import run_lcvx
+        return run_lcvx(args, load_problem(args))
     problem = load_problem(args)
     g = make_guidance(problem, args.aero_aware)
     x0, q0_fixed = problem.initial_state()
