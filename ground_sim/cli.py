@@ -7,7 +7,7 @@ import json
 import sys
 
 # module name -> sub-command; a module that fails to import is reported, not hidden
-COMMANDS = ("solve", "cases", "replay", "sim", "study", "hil", "montecarlo")
+COMMANDS = ("solve", "cases", "replay", "sim", "study", "hil", "montecarlo", "envelope")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,183 @@
+"""What one envelope point runs on a worker: a guidance solve (:func:`solve_point`) or a closed-loop flight
+(:func:`fly_point`), each ``fn(EnvelopeInputs) -> dict`` of metrics (the run-function contract of
+:mod:`ground_sim.montecarlo.runners`, so the Monte Carlo executors and :func:`execute_run` carry them).
+
+Guidance solves use the shipped vehicle, environment and guidance settings and the scenario of the point
+(:func:`ground_sim.envelope.grid.point_scenario`) with, by default, the flight software's own angle-of-attack
+settings (``flight_sw/data/fsw.toml``, ``stc_q_max_pa`` / ``stc_alpha_max_deg``) applied as the flight
+software applies them.  A plan passes the re-integration check when every interval, re-integrated from its
+node with 4x the guidance's RK4 sub-steps (6-DoF, :func:`gnc.guidance.discretize.discretize`; LCvx: the exact
+point mass, :func:`gnc.guidance.lcvx_model.point_mass_defects`), ends within the grid's ``[check]``
+tolerances of the next node.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["EnvelopeInputs", "solve_point", "fly_point", "SOLVE_FUNCTION", "FLY_FUNCTION", "reintegration_defects",
+           "count_ignitions"]
+
+SOLVE_FUNCTION = "ground_sim.envelope.runner:solve_point"
+FLY_FUNCTION = "ground_sim.envelope.runner:fly_point"
+
+
+@dataclass(frozen=True)
+class EnvelopeInputs:
+    """One point of one case (picklable; everything a worker needs)."""
+    index: int                 # global index: case_index * n_points + point_index
+    point_index: int
+    case: str
+    point: tuple               # values of ground_sim.envelope.grid.DIMENSIONS, in order
+    planner: str = "scvx"      # "scvx" | "lcvx"
+    nodes: int | None = None
+    fsw_aoa: bool = True       # the flight software's AoA settings (else the scenario's)
+    check: tuple = (5.0, 1.0, 5.0)         # position m, velocity m/s, mass kg
+    landing: tuple = (10.0, 2.0)           # lateral error m, speed m/s (closed loop)
+    budget_s: float = 120.0    # SCvx wall-clock budget (large: the iteration cap bounds a solve)
+    t_max_s: float = 200.0     # closed loop: simulated time limit
+
+    def point_dict(self) -> dict:
+        from ground_sim.envelope.grid import DIMENSIONS
+        return dict(zip(DIMENSIONS, self.point))
+
+    def flat(self) -> dict:
+        """The input columns of the results table (``in.*``)."""
+        out = {"case": self.case, "point": self.point_index, "planner": self.planner}
+        out.update({f"in.{k}": v for k, v in self.point_dict().items()})
+        return out
+
+
+def _scenario(inputs: EnvelopeInputs):
+    from gnc import config
+    from ground_sim.envelope.grid import point_scenario
+    sc = point_scenario(config.load_scenario(), inputs.point_dict())
+    if inputs.fsw_aoa:
+        from flight_sw.params import load_fsw
+        sc = load_fsw().guidance.tuned_scenario(sc)
+    return sc
+
+
+_GUIDANCE: dict = {}
+
+
+def _guidance(case: str, nodes, scenario):
+    """One SCvxGuidance per (case, K, AoA settings) and worker: the kernels load once, the solver structures
+    are re-used (only x0 differs between points; the scenario's AoA limits are the same for all)."""
+    from gnc import config
+    from gnc.guidance.cases import get_case
+    from gnc.guidance.problem import GuidanceProblem
+    from gnc.guidance.scvx import SCvxGuidance
+    key = (case, nodes, scenario.q_max_pa, scenario.alpha_max_deg)
+    if key not in _GUIDANCE:
+        settings = config.load_guidance()
+        pr = GuidanceProblem(config.load_vehicle(), config.load_environment(), scenario, settings, get_case(case),
+                             int(nodes or settings.nodes))
+        _GUIDANCE[key] = SCvxGuidance(pr)
+    return _GUIDANCE[key]
+
+
+def _x0(scenario) -> np.ndarray:
+    from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NX
+    ini = scenario.initial
+    x0 = np.zeros(NX)
+    x0[I_M], x0[I_R:I_R + 3], x0[I_V:I_V + 3] = ini.mass_kg, ini.r_I_m, ini.v_I_m_s
+    x0[I_Q + 3] = 1.0
+    x0[I_W:I_W + 3] = ini.omega_B_rad_s
+    return x0
+
+
+def reintegration_defects(problem, X, U, sigma, substep_factor: int = 4) -> dict:
+    """Largest interval defects of a 6-DoF plan re-integrated through Eq. 1 (RK4, ``substep_factor`` x the
+    guidance's sub-steps, first-order-hold thrust, constant c_ax): position (m), velocity (m/s), mass (kg)."""
+    from gnc.guidance.discretize import Workspace, discretize
+    from gnc.models.dynamics import I_M, I_R, I_V
+    ws = Workspace(problem.K)
+    cax = np.full(problem.K, problem.vehicle.aero.c_ax)
+    discretize(ws, X, U, sigma, cax, problem.params, substep_factor * problem.settings.integration_substeps)
+    d = X[1:] - ws.x_prop
+    return {"position_m": float(np.max(np.linalg.norm(d[:, I_R:I_R + 3], axis=1))),
+            "velocity_m_s": float(np.max(np.linalg.norm(d[:, I_V:I_V + 3], axis=1))),
+            "mass_kg": float(np.max(np.abs(d[:, I_M])))}
+
+
+def _passes(defects: dict, check: tuple) -> bool:
+    return bool(defects) and all(np.isfinite(v) for v in defects.values()) and (
+        defects["position_m"] <= check[0] and defects["velocity_m_s"] <= check[1] and defects["mass_kg"] <= check[2])
+
+
+def _num(x):
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def solve_point(inputs: EnvelopeInputs) -> dict:
+    """Guidance solve of one point -> status, iterations (SCvx) or SOCP solves (LCvx), solve time, ToF, m_f,
+    worst re-integration defects and whether the plan passes the check."""
+    sc = _scenario(inputs)
+    x0 = _x0(sc)
+    if inputs.planner == "lcvx":
+        from gnc.guidance.lcvx import problem_from_guidance, solve_lcvx
+        g = _guidance(inputs.case, inputs.nodes, sc)
+        sol = solve_lcvx(problem_from_guidance(g.problem, x0))
+        ok = sol.status == "converged"
+        return {"status": sol.status, "converged": ok, "message": sol.message, "iterations": sol.n_solves,
+                "solve_time_s": sol.solve_time_s, "tof_s": _num(sol.t_f), "final_mass_kg": _num(sol.final_mass_kg),
+                **{f"defect_{k}": _num(v) for k, v in sol.defects.items()},
+                "passes_check": ok and _passes(sol.defects, inputs.check), "check_model": "point-mass"}
+    from gnc.guidance.problem import constraint_violations
+    g = _guidance(inputs.case, inputs.nodes, sc)
+    t0 = time.perf_counter()
+    res = g.solve(x0, q0_fixed=False, budget_s=inputs.budget_s)
+    out = {"status": res.status, "converged": res.converged, "message": res.message, "iterations": res.iterations,
+           "solve_time_s": time.perf_counter() - t0, "tof_s": _num(res.tof_s), "final_mass_kg": _num(res.final_mass_kg),
+           "max_virtual_control": _num(res.max_virtual_control), "check_model": "6dof"}
+    if res.X.size and np.all(np.isfinite(res.X)):
+        d = reintegration_defects(g.problem, res.X, res.U, res.sigma_s)
+        out.update({f"defect_{k}": v for k, v in d.items()})
+        out["passes_check"] = bool(res.converged and _passes(d, inputs.check))
+        viol = constraint_violations(g.problem, res.X, res.U, res.Gamma)
+        out["aoa_excess_deg"] = _num(math.degrees(viol["aoa"])) if np.isfinite(viol["aoa"]) else None
+    else:
+        out["passes_check"] = False
+    return out
+
+
+def count_ignitions(thrust_cmd) -> int:
+    """Number of times the commanded thrust goes from zero to lit (the first sample lit counts as one)."""
+    lit = np.asarray(thrust_cmd, float) > 0.0
+    lit = lit[np.isfinite(np.asarray(thrust_cmd, float))] if lit.size else lit
+    if not lit.size:
+        return 0
+    return int(lit[0]) + int(np.count_nonzero(lit[1:] & ~lit[:-1]))
+
+
+def fly_point(inputs: EnvelopeInputs) -> dict:
+    """Closed-loop flight of one point through the SIL (flight software in deterministic guidance mode, no
+    wind, drag aero) -> landed within the grid's criteria or the safe-mode reason, final mass, lateral error,
+    speed, tilt, ignitions (commanded, from the 10 Hz telemetry)."""
+    from flight_sw.params import load_fsw
+    from gnc import config
+    from ground_sim import sil
+    from ground_sim.envelope.grid import point_scenario
+    sc = point_scenario(config.load_scenario(), inputs.point_dict())
+    res = sil.run_sil(sil.SilConfig(case=inputs.case, scenario=sc, fsw=load_fsw().deterministic(), wind="none",
+                                    t_max_s=inputs.t_max_s))
+    s = res.summary
+    ps = res.plant.summary()
+    touchdown = s["ended_by"] == "touchdown"
+    lat, spd = s["lateral_error_m"], s["final_speed_m_s"]
+    landed = bool(touchdown and lat is not None and spd is not None and lat <= inputs.landing[0]
+                  and spd <= inputs.landing[1])
+    ign = ps.get("ignitions")
+    if ign is None:
+        ign = count_ignitions(res.fsw.telemetry.column("thrust_cmd_vac_n"))
+    return {"status": "landed" if landed else ("safe" if s["final_mode"] == "safe" else s["ended_by"]),
+            "converged": landed, "landed": landed, "ended_by": s["ended_by"], "final_mode": s["final_mode"],
+            "safe_reason": s["safe_reason"], "final_mass_kg": s["final_mass_kg"], "lateral_error_m": lat,
+            "final_speed_m_s": spd, "tilt_at_touchdown_deg": s["tilt_at_touchdown_deg"], "ignitions": int(ign),
+            "guidance_updates": s["guidance_updates"], "guidance_rejected": s["guidance_rejected"],
+            "touchdown_time_s": s["touchdown_time_s"], "sim_wall_s": s["wall_time_s"]}
