@@ -4,8 +4,8 @@ telemetry, and :class:`flight_sw.fsw.FlightSoftware` tying them together.  Impor
 
 Public names are imported on first use (PEP 562)::
 
-    from flight_sw import FlightSoftware, load_fsw, Mode
-    fsw = FlightSoftware(load_fsw())               # then: command = fsw.step(sensor_data) every base tick
+    from flight_sw import FswChoices, build_flight_software
+    fsw = build_flight_software(FswChoices(case="LosslessTime2"))   # then: command = fsw.step(sensor_data)
 """
 from __future__ import annotations
 
@@ -14,7 +14,9 @@ from typing import TYPE_CHECKING
 from gnc.lazy_exports import lazy_exports
 
 _EXPORTS = {
-    "FlightSoftware": "fsw", "make_guidance": "fsw",
+    "FlightSoftware": "fsw",
+    "FswChoices": "assembly", "build_flight_software": "assembly", "build_guidance": "assembly",
+    "fsw_params": "assembly",
     "FswParams": "params", "load_fsw": "params",
     "Mode": "modes", "Transition": "modes", "ModeManager": "modes",
     "PlanStore": "plan_store", "PlanInfo": "plan_store", "check_plan": "plan_store",
@@ -25,7 +27,8 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)
 
 if TYPE_CHECKING:  # pragma: no cover
-    from flight_sw.fsw import FlightSoftware, make_guidance
+    from flight_sw.assembly import FswChoices, build_flight_software, build_guidance, fsw_params
+    from flight_sw.fsw import FlightSoftware
     from flight_sw.guidance_task import GuidanceWorker
     from flight_sw.modes import Mode, ModeManager, Transition
     from flight_sw.params import FswParams, load_fsw

@@ -103,7 +103,8 @@ def build_guidance(case: str, nodes: int, aero_aware: bool, scenario=None, vehic
     return problem, solver
 
 
-def build_flight_software(choices: FswChoices | None = None, solver=None, clock: Callable[[], float] = time.perf_counter,
+def build_flight_software(choices: FswChoices | None = None, solver=None,
+                          clock: Callable[[], float] = time.perf_counter,
                           wrap_solver: Callable | None = None) -> FlightSoftware:
     """The flight software of one flight.
 

@@ -24,7 +24,8 @@ import time
 from flight_sw.guidance_task import GuidanceWorker
 from flight_sw.hil.runtime import reset_scheduler
 
-__all__ = ["AsyncGuidanceWorker", "guidance_server", "pipe_messages", "slim_result", "die_with_parent", "WATCHDOG_PERIOD_S"]
+__all__ = ["AsyncGuidanceWorker", "guidance_server", "pipe_messages", "slim_result", "die_with_parent",
+           "WATCHDOG_PERIOD_S"]
 
 #: s between two checks of the parent's pid by a worker process's watchdog
 WATCHDOG_PERIOD_S = 0.5

@@ -33,7 +33,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["dcm_IB", "dcm_IB_into", "dcm_IB_elements", "engine_first_attitude", "quat_mul", "quat_from_axis_angle", "quat_from_dcm_IB", "tilt_angle", "skew"]
+__all__ = ["dcm_IB", "dcm_IB_into", "dcm_IB_elements", "engine_first_attitude", "quat_mul", "quat_from_axis_angle",
+           "quat_from_dcm_IB", "tilt_angle", "skew"]
 
 
 @njit(cache=True)

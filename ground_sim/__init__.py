@@ -20,10 +20,12 @@ _EXPORTS = {
     "FlightRecord": "ground_sim.plots.flight", "record_from_sil": "ground_sim.plots.flight",
     "plot_flight": "ground_sim.plots.flight",
     "write_sim_report": "report",
+    "design_gains": "gain_design", "loop_margins": "gain_design", "place_pid": "gain_design",
 }
 __all__ = sorted(_EXPORTS)
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ground_sim.gain_design import design_gains, loop_margins, place_pid
     from ground_sim.plant import InitialState, Plant, PlantConfig, load_plant_config
     from ground_sim.plant.plant import TELEMETRY_COLUMNS
     from ground_sim.plots.flight import FlightRecord, plot_flight, record_from_sil

@@ -3,31 +3,34 @@ allocation -> actuator demands.  Allocation-free per tick (preallocated arrays, 
 
 One tick has two stages.
 
-**Stage A -- the demand** (a vector of layout ``DM_*``): the inertial net-thrust vector ``T_I`` wanted now,
-the fallback body-axis direction, the reference angular rate and the attitude mode.  Three producers:
+**Stage A -- the demand** (a vector of layout ``DM_*``, :mod:`gnc.control.layout`): the inertial net-thrust
+vector ``T_I`` wanted now, the fallback body-axis direction, the reference angular rate and the attitude mode.
+Three producers:
 
-* :func:`gnc.control.demand.plan_demand` -- the stored plan sampled at ``t`` (:mod:`gnc.control.reference`) plus, optionally, the
-  trajectory-tracking correction ``T_I += m sat(k_r (r_ref - r) + k_v (v_ref - v))`` (the plan is only
-  refreshed every 10 s; this closes the translational loop in between);
-* :func:`gnc.control.terminal.terminal_demand` -- the terminal phase below 1 km (TVC only);
+* :func:`gnc.control.demand.plan_demand` -- the stored plan sampled at ``t`` (:mod:`gnc.control.reference`)
+  plus, optionally, the trajectory-tracking correction ``T_I += m sat(k_r (r_ref - r) + k_v (v_ref - v))``
+  (the plan is only refreshed every 10 s; this closes the translational loop in between);
+* :func:`gnc.control.terminal.terminal_demand` -- the terminal phase (TVC only);
 * :func:`gnc.control.demand.hold_demand` -- body vertical, a given thrust (entry and safe modes).
 
-**Stage B -- :func:`control_law`** (its stages in :mod:`gnc.control.law_stages`): the reference direction ``d_I`` (along ``T_I`` in ``"thrust"`` mode --
-the paper's *thrust vector -> theta_ref, psi_ref, T_ref* -- or the plan's ``x_B``), kept inside the tilt cone of
-Eq. 7; the attitude error as the small rotation ``e_B = C_BI (x_B x d_I) angle / |x_B x d_I|`` whose ``y`` and
-``z`` components drive the decoupled pitch and yaw PIDs (valid at any roll angle: the paper's low-roll-rate
-decoupling); the PID in angular-acceleration form with gains interpolated in altitude,
+**Stage B -- :func:`control_law`** (its stages in :mod:`gnc.control.law_stages`): the reference direction
+``d_I`` (along ``T_I`` in ``"thrust"`` mode -- the paper's *thrust vector -> theta_ref, psi_ref, T_ref* -- or
+the plan's ``x_B``), kept inside the tilt cone of Eq. 7; the attitude error as the small rotation
+``e_B = C_BI (x_B x d_I) angle / |x_B x d_I|`` whose ``y`` and ``z`` components drive the decoupled pitch and
+yaw PIDs (valid at any roll angle: the paper's low-roll-rate decoupling); the PID in angular-acceleration form
+with gains interpolated in altitude,
 
     alpha_cmd = Kp(h) e + Ki(h) int e dt + Kd(h) (omega_ref - omega),    M_cmd = J_N(m) alpha_cmd - M_aero,model
 
 (anti-windup: the integrator stops while the allocator reports the axis unmet and the error pushes further,
 and is clamped; when the current authority ``(l T sin(delta_max) + |E_fin| delta_fin) / J_N`` is short of
 ``Kp * authority_error_rad`` -- the design tool's own bandwidth rule -- the gains are scaled in frequency,
-``Kp s^2, Ki s^3, Kd s``, as a low-thrust, low-Q flight needs); a roll damper ``M_x = -k J_A omega_x`` on the fins; the aero moment of the on-board spherical
-model (Eq. 15) cancelled as a feedforward; then :func:`gnc.control.allocation.allocate`.  The engine demand is
-the vacuum thrust ``T_net + A_e P_amb(h)`` (Eq. 1's back-pressure term, :mod:`gnc.interfaces`), or 0 (engine
-off, no TVC authority: the fins alone) for a net demand under ``allocation.engine_off_below_floor`` of the deep-throttle
-floor's net thrust ``T_vac_min - A_e P_amb(h)`` -- the plans' ``T ~ 0`` coasts, which the lit engine cannot fly.
+``Kp s^2, Ki s^3, Kd s``, as a low-thrust, low-Q flight needs); a roll damper ``M_x = -k J_A omega_x`` on the
+fins; the aero moment of the on-board spherical model (Eq. 15) cancelled as a feedforward; then
+:func:`gnc.control.allocation.allocate`.  The engine demand is the vacuum thrust ``T_net + A_e P_amb(h)``
+(Eq. 1's back-pressure term, :mod:`gnc.interfaces`), or 0 (engine off, no TVC authority: the fins alone) for a
+net demand under ``allocation.engine_off_below_floor`` of the deep-throttle floor's net thrust
+``T_vac_min - A_e P_amb(h)`` -- the plans' ``T ~ 0`` coasts, which the lit engine cannot fly.
 """
 from __future__ import annotations
 

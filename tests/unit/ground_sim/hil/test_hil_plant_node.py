@@ -16,7 +16,7 @@ from ground_sim.plant.plant import TELEMETRY_COLUMNS, Plant
 
 import sys
 from pathlib import Path
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ground_sim"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from gs_helpers import make_cfg  # noqa: E402
 
 H0 = 60.0     # m: a vacuum drop from 60 m lasts 3.5 s of simulated time
