@@ -13,9 +13,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from bench.stats import Target, fmt_num, fmt_ratio, fmt_time, ratio, render_table
+from ground_sim.manifest import jsonable
 
 EMBERSARC_FULL_SOLVE_S = 6.6        # issue 5: EmbersArc free-final-time SCvx, CVXPY + ECOS, K = 50, 15 iterations
 
@@ -284,21 +283,7 @@ def render(report: dict) -> str:
     return "\n".join(out)
 
 
-def _jsonable(o):
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, (np.floating, float)):
-        f = float(o)
-        return f if math.isfinite(f) else None
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, (bool, int, str)) or o is None:
-        return o
-    return str(o)
+_jsonable = jsonable     # the one JSON helper of every command (ground_sim/manifest.py)
 
 
 def main(argv=None) -> int:

@@ -37,7 +37,11 @@ def data_path(name: str, package: str = "gnc") -> Path:
 
 
 def read_toml(path: str | Path) -> dict:
+    """The tables of the TOML file ``path``; every failure is a :class:`ConfigError` naming the file (missing,
+    a directory, unreadable, not UTF-8, not TOML -- guarded by ``tests/fuzz/test_fuzz_parameter_files.py``)."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a directory, not a parameter file")
     if not path.is_file():
         raise ConfigError(f"parameter file not found: {path}")
     try:
@@ -45,6 +49,12 @@ def read_toml(path: str | Path) -> dict:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the parameter file ({exc.strerror or exc})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: nested too deeply") from None
 
 
 def _coerce(value: Any, tp: Any, where: str):
@@ -91,6 +101,8 @@ def _coerce(value: Any, tp: Any, where: str):
 
 def build(cls, table: Mapping[str, Any], where: str = ""):
     """Build dataclass ``cls`` from a TOML table, checking names and types; then run its ``validate``."""
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"{where or cls.__name__}: expected a table, got {type(table).__name__}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = set(table) - set(fields)

@@ -51,6 +51,9 @@ from ground_sim.plant.plant import TELEMETRY_COLUMNS, Plant
 __all__ = ["ReplayScenario", "ReplayInitial", "CommandHistory", "load_replay_scenario", "load_commands",
            "run_replay", "engine_first_attitude", "COMMAND_COLUMNS", "default_scenario_path"]
 
+#: longest replay accepted (a re-entry burn lasts about a minute; the bound keeps the telemetry buffer, sized
+#: from the duration, far below any machine's memory -- tests/fuzz/test_fuzz_parameter_files.py)
+MAX_DURATION_S = 3600.0
 COMMAND_COLUMNS = ("t", "thrust_n", "gimbal_y_rad", "gimbal_z_rad", "fin1_rad", "fin2_rad", "fin3_rad", "fin4_rad")
 
 
@@ -97,8 +100,9 @@ class ReplayScenario:
     settle_actuators: bool = True
 
     def validate(self):
-        _require(self.duration_s > 0, f"duration_s: must be > 0, got {self.duration_s}")
-        _require(self.log_rate_hz > 0, "log_rate_hz: must be > 0")
+        _require(0 < self.duration_s <= MAX_DURATION_S,
+                 f"duration_s: must be in (0, {MAX_DURATION_S:g}] s, got {self.duration_s}")
+        _require(0 < self.log_rate_hz <= 1e4, f"log_rate_hz: must be in (0, 1e4] Hz, got {self.log_rate_hz}")
         _require(self.aero in AERO_MODELS,
                  f"aero: unknown aero model {self.aero!r} (expected one of {', '.join(AERO_MODELS)})")
         _require(self.atmosphere in ("us76", "exponential", "none"),

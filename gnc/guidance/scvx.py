@@ -33,6 +33,7 @@ from gnc.guidance.problem import (GuidanceProblem, objective, objective_model, s
 from gnc.guidance.reference import cold_guess
 from gnc.guidance.socp import (NONNEG, ZERO, Layout, build_layout, csc_matrix, new_values, virtual_control,
                                write_dynamics, write_linearisations)
+from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import I_M, I_Q, NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
 # Clarabel outcomes whose iterate is still judged by the ratio test (a poor candidate is simply rejected)
@@ -398,6 +399,7 @@ class SCvxGuidance:
             c[L.ibeta] = pr.settings.stc_buffer_weight
 
     # ------------------------------------------------------------------ main loop
+    @guarded_solve      # every input validated first; never raises on input (gnc/guidance/validation.py)
     def solve(self, x0: np.ndarray, q0_fixed: bool = False, reference=None, budget_s: float | None = None,
               xf: np.ndarray | None = None) -> GuidanceResult:
         t_start = time.perf_counter()

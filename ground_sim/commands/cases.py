@@ -5,8 +5,7 @@ import json
 import sys
 from pathlib import Path
 
-from gnc.guidance.cases import CASES
-from ground_sim.commands.solve import add_problem_args, load_problem, make_guidance, summary
+from ground_sim.commands.solve import add_problem_args, guidance_mode, load_problem, make_guidance, summary
 
 
 def register(sub) -> None:
@@ -19,11 +18,15 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from gnc.guidance.cases import CASES
     from ground_sim.cli import emit
     rows, results = [], {}
     names = list(CASES) if not args.case else [args.case]
+    problems = {name: load_problem(args, name) for name in names}   # every file checked before the first solve
+    if getattr(args, "manifest", None) is not None:
+        args.manifest["guidance"] = guidance_mode(problems[names[0]], None)
     for i, name in enumerate(names, 1):
-        problem = load_problem(args, name)
+        problem = problems[name]
         g = make_guidance(problem, False)
         x0, q0_fixed = problem.initial_state()
         res = g.solve(x0, q0_fixed)

@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 
 from flight_sw.hil.runtime import DEFAULT_PORTS, LOOPBACK, parse_addr
+from ground_sim.commands.solve import case_name
+from ground_sim.errors import nonneg_int, positive_float
 
 
 def _addr(default_port):
@@ -22,16 +24,16 @@ def _addr(default_port):
 
 
 def add_sim_args(p) -> None:
-    p.add_argument("--case", default=None, help="guidance case of Table 1 (default: flight_sw/data/fsw.toml)")
+    p.add_argument("--case", type=case_name, default=None, help="guidance case of Table 1 (default: flight_sw/data/fsw.toml)")
     p.add_argument("--aero", default="drag", choices=("drag", "tables"), help="plant body aero model")
     p.add_argument("--wind", default="none", choices=("none", "dryden", "gust"), help="plant wind model")
-    p.add_argument("--seed", type=int, default=1, help="plant random seed (winds, sensors)")
+    p.add_argument("--seed", type=nonneg_int, default=1, help="plant random seed (winds, sensors)")
     p.add_argument("--scenario", default=None, help="scenario TOML ([scenario] and optional [sil], as rlv sim)")
-    p.add_argument("--t-max", dest="t_max", type=float, default=None, help="simulated time limit, s")
-    p.add_argument("--rate", type=float, default=None, help="control / sensor packet rate, Hz (default 100)")
-    p.add_argument("--guidance-budget", type=float, default=None,
+    p.add_argument("--t-max", dest="t_max", type=positive_float, default=None, help="simulated time limit, s")
+    p.add_argument("--rate", type=positive_float, default=None, help="control / sensor packet rate, Hz (default 100)")
+    p.add_argument("--guidance-budget", type=positive_float, default=None,
                    help="wall s per guidance solve (default fsw.toml; <= --guidance-latency)")
-    p.add_argument("--guidance-latency", type=float, default=None,
+    p.add_argument("--guidance-latency", type=positive_float, default=None,
                    help="s from a guidance request to the release of its plan (default fsw.toml)")
 
 
@@ -49,38 +51,38 @@ def register(subparsers) -> None:
 
     p = sub.add_parser("plant", help="the truth plant in real time, talking SENSOR/ACTUATOR packets")
     add_sim_args(p)
-    p.add_argument("--speed", type=float, default=1.0, help="wall pacing factor (1 = real time)")
+    p.add_argument("--speed", type=positive_float, default=1.0, help="wall pacing factor (1 = real time)")
     p.add_argument("--bind", default=_addr(DEFAULT_PORTS["plant"]), help="local address HOST:PORT")
     p.add_argument("--fsw", default=_addr(DEFAULT_PORTS["fsw"]), help="flight software (or proxy) HOST:PORT")
-    p.add_argument("--stale-timeout", type=float, default=0.1,
+    p.add_argument("--stale-timeout", type=positive_float, default=0.1,
                    help="simulated s without a fresh command before the safe command (default 0.1)")
-    p.add_argument("--wait-first", type=float, default=60.0, help="wall s to wait for the first command")
+    p.add_argument("--wait-first", type=positive_float, default=60.0, help="wall s to wait for the first command")
     p.add_argument("--lockstep", action="store_true",
                    help="verification mode: step as soon as the answer to the last sample arrives (not real time)")
-    p.add_argument("--flights", type=int, default=1,
+    p.add_argument("--flights", type=nonneg_int, default=1,
                    help="back-to-back flights in this process (0: until --soak elapses; default 1)")
-    p.add_argument("--soak", type=float, default=None, metavar="S",
+    p.add_argument("--soak", type=positive_float, default=None, metavar="S",
                    help="wall s after which no new flight starts (with --flights 0)")
-    p.add_argument("--rt-priority", type=int, default=0, metavar="P",
+    p.add_argument("--rt-priority", type=nonneg_int, default=0, metavar="P",
                    help="run the loop under SCHED_FIFO at priority P (1-99; needs CAP_SYS_NICE; default 0: off)")
-    p.add_argument("--timeout", type=float, default=900.0, help="wall s, whole run")
+    p.add_argument("--timeout", type=positive_float, default=900.0, help="wall s, whole run")
     _common(p)
     p.set_defaults(func=run_plant)
 
     p = sub.add_parser("fsw", help="the flight software driven by sensor packets (guidance in a worker)")
     add_sim_args(p)
-    p.add_argument("--speed", type=float, default=1.0, help="the plant's wall pacing factor")
+    p.add_argument("--speed", type=positive_float, default=1.0, help="the plant's wall pacing factor")
     p.add_argument("--bind", default=_addr(DEFAULT_PORTS["fsw"]), help="local address HOST:PORT")
     p.add_argument("--plant", default=_addr(DEFAULT_PORTS["plant"]), help="plant (or proxy) HOST:PORT")
     p.add_argument("--ground", default=None, help="ground station HOST:PORT (telemetry, command acks)")
     p.add_argument("--guidance", default="process", choices=("process", "thread"), help="guidance worker kind")
-    p.add_argument("--guidance-nice", type=int, default=0, help="niceness of the guidance worker process")
+    p.add_argument("--guidance-nice", type=nonneg_int, default=0, help="niceness of the guidance worker process")
     p.add_argument("--wait-arm", action="store_true", help="answer no sensor sample before a ground ARM")
     p.add_argument("--sync-guidance", action="store_true",
                    help="verification mode: a tick at a plan's release time waits for the solve (not real time)")
-    p.add_argument("--timeout", type=float, default=900.0, help="wall s, whole run")
-    p.add_argument("--idle-timeout", type=float, default=2.0, help="wall s without sensor data that ends the run")
-    p.add_argument("--rt-priority", type=int, default=0, metavar="P",
+    p.add_argument("--timeout", type=positive_float, default=900.0, help="wall s, whole run")
+    p.add_argument("--idle-timeout", type=positive_float, default=2.0, help="wall s without sensor data that ends the run")
+    p.add_argument("--rt-priority", type=nonneg_int, default=0, metavar="P",
                    help="run the loop under SCHED_FIFO at priority P (1-99; needs CAP_SYS_NICE; default 0: off)")
     p.add_argument("--multi-flight", action="store_true",
                    help="a sensor sample at t = 0 after a flight starts the next one (cold flight software, "
@@ -90,15 +92,15 @@ def register(subparsers) -> None:
 
     p = sub.add_parser("proxy", help="fault-injecting UDP proxy between plant and flight software")
     p.add_argument("--profile", default="none", help="fault profile TOML or shipped name (default none)")
-    p.add_argument("--seed", type=int, default=None, help="override the profile's seed")
+    p.add_argument("--seed", type=nonneg_int, default=None, help="override the profile's seed")
     p.add_argument("--plant", default=_addr(DEFAULT_PORTS["plant"]), help="plant HOST:PORT")
     p.add_argument("--fsw", default=_addr(DEFAULT_PORTS["fsw"]), help="flight software HOST:PORT")
     p.add_argument("--listen-plant", default=_addr(DEFAULT_PORTS["proxy_plant"]),
                    help="address the plant sends to")
     p.add_argument("--listen-fsw", default=_addr(DEFAULT_PORTS["proxy_fsw"]),
                    help="address the flight software sends to")
-    p.add_argument("--timeout", type=float, default=3600.0, help="wall s before the proxy exits by itself")
-    p.add_argument("--rt-priority", type=int, default=0, metavar="P",
+    p.add_argument("--timeout", type=positive_float, default=3600.0, help="wall s before the proxy exits by itself")
+    p.add_argument("--rt-priority", type=nonneg_int, default=0, metavar="P",
                    help="run the loop under SCHED_FIFO at priority P (1-99; needs CAP_SYS_NICE; default 0: off)")
     _common(p)
     p.set_defaults(func=run_proxy)
@@ -106,12 +108,12 @@ def register(subparsers) -> None:
     p = sub.add_parser("run", help="plant + proxy + flight software as subprocesses: one flight and its report")
     add_sim_args(p)
     p.add_argument("--fault-profile", default="none", help="fault profile TOML or shipped name (default none)")
-    p.add_argument("--fault-seed", type=int, default=None, help="override the profile's seed")
-    p.add_argument("--speed", type=float, default=1.0, help="wall pacing factor (1 = real time)")
+    p.add_argument("--fault-seed", type=nonneg_int, default=None, help="override the profile's seed")
+    p.add_argument("--speed", type=positive_float, default=1.0, help="wall pacing factor (1 = real time)")
     p.add_argument("--guidance", default="process", choices=("process", "thread"), help="guidance worker kind")
-    p.add_argument("--guidance-nice", type=int, default=0, help="niceness of the guidance worker process")
-    p.add_argument("--stale-timeout", type=float, default=0.1, help="plant safe-command timeout, simulated s")
-    p.add_argument("--timeout", type=float, default=None, help="wall s, whole run (default from --t-max)")
+    p.add_argument("--guidance-nice", type=nonneg_int, default=0, help="niceness of the guidance worker process")
+    p.add_argument("--stale-timeout", type=positive_float, default=0.1, help="plant safe-command timeout, simulated s")
+    p.add_argument("--timeout", type=positive_float, default=None, help="wall s, whole run (default from --t-max)")
     p.add_argument("--lockstep", action="store_true",
                    help="verification mode, not real time: the plant steps as soon as each answer arrives and "
                         "the flight software waits for a plan due for release (SIL-equivalent timing)")
@@ -124,12 +126,12 @@ def register(subparsers) -> None:
 
     p = sub.add_parser("soak", help="back-to-back HIL flights in the same processes; memory (RSS) over time")
     add_sim_args(p)
-    p.add_argument("--minutes", type=float, default=10.0, help="wall minutes of flights (default 10)")
-    p.add_argument("--sample-s", type=float, default=2.0, help="wall s between memory samples (default 2)")
+    p.add_argument("--minutes", type=positive_float, default=10.0, help="wall minutes of flights (default 10)")
+    p.add_argument("--sample-s", type=positive_float, default=2.0, help="wall s between memory samples (default 2)")
     p.add_argument("--fault-profile", default="none", help="fault profile TOML or shipped name (default none)")
-    p.add_argument("--fault-seed", type=int, default=None, help="override the profile's seed")
+    p.add_argument("--fault-seed", type=nonneg_int, default=None, help="override the profile's seed")
     p.add_argument("--guidance", default="process", choices=("process", "thread"), help="guidance worker kind")
-    p.add_argument("--stale-timeout", type=float, default=0.1, help="plant safe-command timeout, simulated s")
+    p.add_argument("--stale-timeout", type=positive_float, default=0.1, help="plant safe-command timeout, simulated s")
     p.add_argument("--realtime", action="store_true",
                    help="plant, proxy and flight-software loops under SCHED_FIFO (priority 10; the guidance worker "
                         "stays time-shared); needs CAP_SYS_NICE")
@@ -186,6 +188,7 @@ def run_plant(args) -> int:
 # ---------------------------------------------------------------------------------------------- fsw
 def run_fsw(args) -> int:
     from flight_sw.hil.fsw_node import FswNodeConfig, run_fsw_node
+    _guidance_mode(args)
     cfg = FswNodeConfig(case=args.case, aero=args.aero, scenario_file=args.scenario, rate_hz=args.rate,
                         guidance_budget_s=args.guidance_budget, guidance_latency_s=args.guidance_latency,
                         speed=args.speed, bind=parse_addr(args.bind, "--bind"), plant=parse_addr(args.plant, "--plant"),
@@ -232,14 +235,45 @@ def run_proxy(args) -> int:
 
 
 # ---------------------------------------------------------------------------------------------- run
+def _guidance_mode(args) -> None:
+    """The manifest's guidance mode of the flight software these HIL options give."""
+    from flight_sw.hil.fsw_node import fsw_params
+    from ground_sim.commands.sim import guidance_mode
+    if getattr(args, "manifest", None) is not None:
+        args.manifest["guidance"] = guidance_mode(fsw_params(args.rate, args.guidance_budget, args.guidance_latency))
+
+
+def _watched(args, cfg, run_hil):
+    """``run_hil(cfg)`` with its progress on stderr (:class:`ground_sim.progress.HilWatcher` reads the run folder;
+    without ``--out`` a temporary one, removed afterwards)."""
+    import dataclasses
+    import tempfile
+    from ground_sim.progress import HilWatcher, note_kernels
+    note_kernels(("guidance", "control", "plant"))
+    tmp = None
+    if cfg.out_dir is None:
+        tmp = tempfile.TemporaryDirectory(prefix="rlv-hil-")
+        cfg = dataclasses.replace(cfg, out_dir=tmp.name)
+    try:
+        with HilWatcher(cfg.out_dir, speed=cfg.speed):
+            r = run_hil(cfg)
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    if tmp is not None:
+        r.pop("out_dir", None)
+    return r
+
+
 def run_run(args) -> int:
     from ground_sim.hil.run import HilRunConfig, run_hil
+    _guidance_mode(args)
     cfg = HilRunConfig(choices=_choices(args), profile=args.fault_profile, seed=args.fault_seed, speed=args.speed,
                        guidance=args.guidance, guidance_nice=args.guidance_nice, stale_timeout_s=args.stale_timeout,
                        out_dir=args.out, lockstep=args.lockstep,
                        timeout_s=args.timeout, compare=not args.no_compare, rt_priority=10 if args.realtime else 0)
     try:
-        r = run_hil(cfg)
+        r = _watched(args, cfg, run_hil)
     except RuntimeError as exc:       # a node failed to start (its log tail is in the message)
         import sys
         print(f"rlv hil run: error: {exc}", file=sys.stderr)
@@ -317,8 +351,9 @@ def run_soak(args) -> int:
                        guidance=args.guidance, stale_timeout_s=args.stale_timeout, out_dir=args.out,
                        compare=False, soak_s=60.0 * args.minutes, memory_sample_s=args.sample_s,
                        rt_priority=10 if args.realtime else 0)
+    _guidance_mode(args)
     try:
-        r = run_hil(cfg)
+        r = _watched(args, cfg, run_hil)
     except RuntimeError as exc:
         print(f"rlv hil soak: error: {exc}", file=sys.stderr)
         return 2

@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ground_sim.errors import nonneg_int, positive_float, positive_int
+
 
 def register(subparsers) -> None:
     from ground_sim.montecarlo.runners import DEFAULT_RUN_FUNCTION, RUN_FUNCTIONS
@@ -14,19 +16,19 @@ def register(subparsers) -> None:
                     "be re-flown exactly), record one row per run incrementally (crash-safe, --resume continues), "
                     "summarise against the landing criteria.  Exit code 0: criteria met, 1: not met, "
                     "130: interrupted, 2: bad input.")
-    p.add_argument("--runs", type=int, default=None, help="number of runs (required unless --resume)")
+    p.add_argument("--runs", type=positive_int, default=None, help="number of runs (required unless --resume)")
     p.add_argument("--case", default=None,
                    help="case flown by the run function (open_loop: a replay scenario TOML, default the shipped "
                         "replay_default.toml; closed_loop: 'NAME[;wind=none|dryden|gust][;aero=drag|tables]"
                         "[;t_max_s=S]', default 'LosslessTime2;wind=dryden')")
     p.add_argument("--dispersions", type=Path, default=None, metavar="FILE.toml",
                    help="dispersions/criteria TOML (default: ground_sim/data/dispersions_default.toml)")
-    p.add_argument("--seed", type=int, default=None, help="campaign seed (default 1)")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--seed", type=nonneg_int, default=None, help="campaign seed (default 1)")
+    p.add_argument("--workers", type=nonneg_int, default=None,
                    help="local worker processes (default: all cores; 0 = in-process, serial) or LocalCluster size")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on Dask distributed: 'local' (a LocalCluster of --workers processes) or tcp://host:port")
-    p.add_argument("--timeout", type=float, default=None, metavar="S",
+    p.add_argument("--timeout", type=positive_float, default=None, metavar="S",
                    help="per-run timeout in seconds (default: [campaign].run_timeout_s of the dispersions file)")
     p.add_argument("--run-function", default=None, metavar="NAME",
                    help=f"what one run flies: {', '.join(sorted(RUN_FUNCTIONS))} or module:function "
@@ -38,7 +40,10 @@ def register(subparsers) -> None:
                         "without it nothing is kept")
     p.add_argument("--resume", action="store_true",
                    help="continue the campaign in --out DIR (unspecified options are taken from its manifest)")
-    p.set_defaults(func=run)
+    p.add_argument("--trust-manifest", action="store_true",
+                   help="with --resume: import the run function the folder's manifest names even if it is not a "
+                        "registered one (only for folders you made or trust)")
+    p.set_defaults(func=run, owns_manifest=True)
 
 
 def _spec(args):
@@ -52,7 +57,8 @@ def _spec(args):
             raise ConfigError("--resume needs --out DIR (the campaign to continue)")
         store = CampaignStore(args.out)
         if store.exists():
-            return spec_from_manifest(store.read_manifest(), runs=args.runs, seed=args.seed, case=args.case,
+            return spec_from_manifest(store.read_manifest(), trust=args.trust_manifest, where=args.out,
+                                      runs=args.runs, seed=args.seed, case=args.case,
                                       file=file, run_function=args.run_function, timeout_s=args.timeout)
     if args.runs is None:
         raise ConfigError("--runs N is required (unless --resume of an existing campaign)")
@@ -98,6 +104,9 @@ def human_summary(res) -> str:
             per = f"; per run p50 {s['run_wall_s']['p50']:.2f} s wall, {s['run_cpu_s']['p50']:.2f} s CPU"
         lines.append(f"  this session: {sess['runs']} runs in {sess['wall_s']:.1f} s "
                      f"({sess['runs_per_minute']:.1f} runs/min{per})")
+    if res.table_path is not None and res.table_path.suffix == ".csv":
+        lines.append("  note: pyarrow is not installed, so the table is runs.csv, not runs.parquet "
+                     "(pip install pyarrow, a run-time dependency of rlv-gnc)")
     if res.out_dir is not None:
         lines.append(f"  wrote {res.out_dir}/ ({res.table_path.name if res.table_path else 'no table'}, runs.jsonl, "
                      f"summary.json{', plots' if s.get('plots') else ''})")
@@ -109,9 +118,14 @@ def human_summary(res) -> str:
 def run(args) -> int:
     from ground_sim.cli import emit
     from ground_sim.montecarlo.campaign import run_campaign
-    spec = _spec(args)
+    from ground_sim.progress import note_kernels
+    spec = _spec(args)              # every run argument checked here, before the first run
+    if "closed_loop" in spec.run_function:
+        note_kernels(("guidance", "control", "plant"))
+    elif "open_loop" in spec.run_function:
+        note_kernels(("plant",))
     res = run_campaign(spec, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
-                       progress=sys.stderr, plots=not args.no_plots)
+                       progress=sys.stderr, plots=not args.no_plots, trust_manifest=args.trust_manifest)
     out = dict(res.summary)
     out["exit_code"] = res.exit_code
     out["out_dir"] = str(res.out_dir) if res.out_dir else None

@@ -13,26 +13,28 @@ ended_by).  ``--out DIR`` writes ``telemetry.csv`` (flight software, 10 Hz), ``t
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
-import numpy as np
+from ground_sim.commands.solve import case_name
+from ground_sim.errors import nonneg_int, positive_float
+from ground_sim.manifest import jsonable
 
 LANDING_GOAL = {"lateral_error_m": 10.0, "final_speed_m_s": 2.0}
 
 
 def register(sub) -> None:
     p = sub.add_parser("sim", help="closed-loop flight: plant + flight software (SIL)")
-    p.add_argument("--case", default="LosslessTime2", help="Table 1 guidance case (default LosslessTime2)")
+    p.add_argument("--case", type=case_name, default="LosslessTime2",
+                   help="Table 1 guidance case (default LosslessTime2)")
     p.add_argument("--aero", default="drag", choices=("drag", "tables"), help="plant body aero model")
     p.add_argument("--wind", default="none", choices=("none", "dryden", "gust"), help="plant wind model")
-    p.add_argument("--seed", type=int, default=1, help="wind / turbulence seed")
+    p.add_argument("--seed", type=nonneg_int, default=1, help="wind / turbulence seed")
     p.add_argument("--scenario", type=Path, default=None,
                    help="scenario TOML: [scenario] (Table 2 format) and optional [sil] (t_max_s, [[sil.fault]])")
     p.add_argument("--aero-aware", dest="aero_aware", action="store_true", default=None,
                    help="guidance Eq. 31 (default: on with --aero tables)")
-    p.add_argument("--rate", type=float, default=None, help="flight-software base / control rate in Hz (default 100)")
-    p.add_argument("--t-max", dest="t_max", type=float, default=None, help="time limit of the flight in s")
+    p.add_argument("--rate", type=positive_float, default=None, help="flight-software base / control rate in Hz (default 100)")
+    p.add_argument("--t-max", dest="t_max", type=positive_float, default=None, help="time limit of the flight in s")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=Path, default=None, help="write telemetry, summary and plots here")
     p.add_argument("--deterministic", action="store_true",
@@ -41,7 +43,7 @@ def register(sub) -> None:
     p.add_argument("--from-campaign", dest="from_campaign", type=Path, default=None, metavar="DIR",
                    help="re-fly one run of a Monte Carlo campaign exactly (with --run I; other flight options "
                         "come from the campaign)")
-    p.add_argument("--run", dest="run_index", type=int, default=None, metavar="I", help="run index, with --from-campaign")
+    p.add_argument("--run", dest="run_index", type=nonneg_int, default=None, metavar="I", help="run index, with --from-campaign")
     p.set_defaults(func=run)
 
 
@@ -67,30 +69,33 @@ def landed(summary: dict) -> bool:
             and summary["final_speed_m_s"] <= LANDING_GOAL["final_speed_m_s"])
 
 
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        return x if math.isfinite(x) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    return x
+def guidance_mode(fsw=None) -> dict:
+    """The manifest's guidance mode of a flight with flight-software parameters ``fsw`` (default fsw.toml)."""
+    from flight_sw.params import load_fsw
+    p = fsw if fsw is not None else load_fsw()
+    g = p.guidance
+    det = g.budget_mode == "iterations"
+    return {"mode": "deterministic" if det else "wall-clock budget", "budget_mode": g.budget_mode,
+            "budget_wall_s": None if det else p.scheduler.guidance_budget_s, "latency": g.latency,
+            "worst_case_latency_s": g.worst_case_latency_s}
 
 
-def write_artefacts(out: Path, result) -> None:
+def write_artefacts(out: Path, result, manifest: dict | None = None) -> None:
+    """``rlv sim`` artefacts of ``result`` in ``out`` (with ``manifest.json`` when ``manifest`` is given)."""
+    import numpy as np
     from ground_sim.plant.plant import TELEMETRY_COLUMNS
     out.mkdir(parents=True, exist_ok=True)
+    if manifest is not None:
+        from ground_sim.manifest import write_manifest
+        write_manifest(out, manifest)
     result.fsw.telemetry.to_csv(out / "telemetry.csv")
     np.savetxt(out / "truth.csv", result.truth, delimiter=",", header=",".join(TELEMETRY_COLUMNS), comments="",
                fmt="%.10g")
-    (out / "summary.json").write_text(json.dumps(_jsonable(result.summary), indent=2))
+    (out / "summary.json").write_text(json.dumps(jsonable(result.summary), indent=2))
     events = {"fsw_events": result.fsw.events, "transitions": result.fsw.modes.log(),
               "plans": [i.as_dict() for i in result.fsw.store.history],
               "scheduler": result.fsw.scheduler.stats()}
-    (out / "events.json").write_text(json.dumps(_jsonable(events), indent=2))
+    (out / "events.json").write_text(json.dumps(jsonable(events), indent=2))
     plot_flight(out, result)
 
 
@@ -99,6 +104,7 @@ def plot_flight(out: Path, result) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
     from ground_sim.plant.plant import TELEMETRY_COLUMNS
     T = {c: i for i, c in enumerate(TELEMETRY_COLUMNS)}
     tr = result.truth
@@ -177,29 +183,42 @@ def human_summary(s: dict) -> str:
 
 def run(args) -> int:
     from ground_sim.cli import emit
+    from ground_sim.progress import note_kernels
     from ground_sim.sil import run_sil
+    from flight_sw.params import load_fsw
     if args.from_campaign is not None or args.run_index is not None:
-        result = _refly(args)
+        cfg, campaign_run = None, _campaign_run(args)
+        mode = guidance_mode(load_fsw().deterministic())     # a campaign's closed loop flies deterministic
     else:
-        result = run_sil(config_from_args(args))
+        cfg, campaign_run = config_from_args(args), None
+        mode = guidance_mode(cfg.fsw)
+    if getattr(args, "manifest", None) is not None:
+        args.manifest["guidance"] = mode
+    note_kernels(("guidance", "control", "plant"))
+    result = _refly(campaign_run) if cfg is None else run_sil(cfg)
     s = result.summary
     if args.out:
         write_artefacts(args.out, result)
     human = human_summary(s) + (f"\n  artefacts in {args.out}" if args.out else "")
-    emit(args, _jsonable(s), human)
+    emit(args, jsonable(s), human)
     return 0 if landed(s) else 1
 
 
-def _refly(args):
+def _campaign_run(args):
     """``--from-campaign DIR --run I``: the run's inputs re-drawn from the campaign seed and index (checked
-    bitwise against the recorded ones) and flown through the same closed loop."""
+    bitwise against the recorded ones); only a closed-loop campaign can be re-flown here."""
     from gnc.config import ConfigError
     from ground_sim.montecarlo import load_campaign_run
-    from ground_sim.montecarlo.runners import fly_closed_loop
     if args.from_campaign is None or args.run_index is None:
         raise ConfigError("--from-campaign DIR and --run I go together")
     run = load_campaign_run(args.from_campaign, args.run_index)
     if "closed_loop" not in str(run.run_function):
         raise ConfigError(f"{args.from_campaign}: the campaign flew {run.run_function!r}, not the closed loop")
+    return run
+
+
+def _refly(run):
+    """Fly campaign run ``run`` through the same closed loop as the campaign (deterministic guidance)."""
+    from ground_sim.montecarlo.runners import fly_closed_loop
     result, _hook = fly_closed_loop(run.inputs)
     return result

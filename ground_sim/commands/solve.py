@@ -1,14 +1,13 @@
 """``rlv solve``: one guidance solve (cold, from the scenario's initial state) and its artefacts."""
 from __future__ import annotations
 
+import argparse
 import csv
 import json
+import math
 from pathlib import Path
 
-import numpy as np
-
-from gnc.guidance.problem import GuidanceProblem, constraint_violations
-from gnc.guidance.scvx import GuidanceResult, SCvxGuidance
+from ground_sim.errors import positive_float, positive_int
 
 TRAJECTORY_COLUMNS = ["t", "m", "rx", "ry", "rz", "vx", "vy", "vz", "q1", "q2", "q3", "q4", "wx", "wy", "wz",
                       "Tx", "Ty", "Tz"]
@@ -18,27 +17,42 @@ def register(sub) -> None:
     p = sub.add_parser("solve", help="solve one guidance problem (SCvx, cold start)")
     add_problem_args(p)
     p.add_argument("--aero-aware", action="store_true", help="Eq. 31: c_ax per node from the C_D(pi, Mach) table")
-    p.add_argument("--budget", type=float, default=None, help="wall-clock budget in seconds (default: settings)")
+    p.add_argument("--budget", type=positive_float, default=None,
+                   help="wall-clock budget in seconds (default: settings)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=Path, default=None, help="write trajectory.csv, solution.json and plots here")
     p.set_defaults(func=run)
 
 
+def case_name(text: str) -> str:
+    """argparse type: one of the 16 case names of Table 1."""
+    from gnc.guidance.cases import CASES
+    if text not in CASES:
+        raise argparse.ArgumentTypeError(f"unknown case {text!r}; the 16 cases of Table 1 are: {', '.join(CASES)}")
+    return text
+
+
 def add_problem_args(p) -> None:
-    p.add_argument("--case", default="SCVxTime1", help="Table 1 case name (default SCVxTime1)")
-    p.add_argument("--nodes", type=int, default=None, help="number of nodes K (default: guidance.toml)")
+    p.add_argument("--case", type=case_name, default="SCVxTime1", help="Table 1 case name (default SCVxTime1)")
+    p.add_argument("--nodes", type=positive_int, default=None, help="number of nodes K (default: guidance.toml)")
     p.add_argument("--vehicle", type=Path, default=None, help="vehicle TOML (default: shipped reference)")
     p.add_argument("--environment", type=Path, default=None, help="environment TOML")
     p.add_argument("--scenario", type=Path, default=None, help="scenario TOML (default: Table 2)")
     p.add_argument("--guidance", type=Path, default=None, help="guidance settings TOML")
 
 
-def load_problem(args, case: str | None = None) -> GuidanceProblem:
+def load_problem(args, case: str | None = None):
+    """The :class:`~gnc.guidance.problem.GuidanceProblem` of the parsed problem arguments."""
+    from gnc.guidance.problem import GuidanceProblem
     return GuidanceProblem.from_files(case or args.case, nodes=args.nodes, vehicle=args.vehicle,
                                       environment=args.environment, scenario=args.scenario, guidance=args.guidance)
 
 
-def make_guidance(problem: GuidanceProblem, aero_aware: bool) -> SCvxGuidance:
+def make_guidance(problem, aero_aware: bool):
+    """The :class:`~gnc.guidance.scvx.SCvxGuidance` of ``problem`` (Eq. 31 c_ax with ``aero_aware``)."""
+    from gnc.guidance.scvx import SCvxGuidance
+    from ground_sim.progress import note_kernels
+    note_kernels()
     g = SCvxGuidance(problem)
     if aero_aware:
         from gnc.guidance.aero_aware import cax_from_drag_table
@@ -46,7 +60,10 @@ def make_guidance(problem: GuidanceProblem, aero_aware: bool) -> SCvxGuidance:
     return g
 
 
-def summary(problem: GuidanceProblem, res: GuidanceResult) -> dict:
+def summary(problem, res) -> dict:
+    """The ``--json`` summary of one solve ``res`` of ``problem``."""
+    import numpy as np
+    from gnc.guidance.problem import constraint_violations
     t = res.timing_s
     out = {
         "case": res.case, "nodes": res.K, "status": res.status, "converged": res.converged,
@@ -65,10 +82,17 @@ def summary(problem: GuidanceProblem, res: GuidanceResult) -> dict:
 
 def _num(x):
     x = float(x)
-    return x if np.isfinite(x) else None
+    return x if math.isfinite(x) else None
 
 
-def vehicle_summary(problem: GuidanceProblem) -> dict:
+def guidance_mode(problem, budget_s: float | None) -> dict:
+    """The manifest's guidance mode of a ground solve: always the wall-clock budget of the core."""
+    s = problem.settings
+    return {"mode": "wall-clock budget", "budget_s": s.time_budget_s if budget_s is None else budget_s,
+            "max_iterations": s.max_iterations}
+
+
+def vehicle_summary(problem) -> dict:
     v, e = problem.vehicle, problem.env
     return {
         "name": v.name, "isp_s": v.engine.isp_s, "g0_m_s2": e.g0_m_s2,
@@ -82,7 +106,8 @@ def vehicle_summary(problem: GuidanceProblem) -> dict:
     }
 
 
-def write_trajectory_csv(path: Path, res: GuidanceResult) -> None:
+def write_trajectory_csv(path: Path, res) -> None:
+    import numpy as np
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(TRAJECTORY_COLUMNS)
@@ -90,7 +115,7 @@ def write_trajectory_csv(path: Path, res: GuidanceResult) -> None:
             w.writerow([f"{v:.10g}" for v in np.concatenate([[res.t_s[k]], res.X[k], res.U[k]])])
 
 
-def write_artefacts(out: Path, problem: GuidanceProblem, res: GuidanceResult, summ: dict) -> None:
+def write_artefacts(out: Path, problem, res, summ: dict) -> None:
     out.mkdir(parents=True, exist_ok=True)
     if res.X.size:
         write_trajectory_csv(out / "trajectory.csv", res)
@@ -106,10 +131,16 @@ def write_artefacts(out: Path, problem: GuidanceProblem, res: GuidanceResult, su
 def run(args) -> int:
     from ground_sim.cli import emit
     problem = load_problem(args)
+    if getattr(args, "manifest", None) is not None:
+        args.manifest["guidance"] = guidance_mode(problem, args.budget)
     g = make_guidance(problem, args.aero_aware)
     x0, q0_fixed = problem.initial_state()
     res = g.solve(x0, q0_fixed, budget_s=args.budget)
     summ = summary(problem, res)
+    if res.status == "invalid-input":       # the core refused the problem: its reason, exit 2, nothing written
+        if args.json:
+            emit(args, summ, "")
+        raise_invalid(res)
     if args.out:
         write_artefacts(args.out, problem, res, summ)
     t = summ["timing_ms"]
@@ -121,3 +152,9 @@ def run(args) -> int:
         human += f"\nartefacts in {args.out}"
     emit(args, summ, human)
     return 0 if res.status in ("converged",) else 1
+
+
+def raise_invalid(res):
+    """``invalid-input`` of the guidance core as the CLI's bad-input error (one line with the reason, exit 2)."""
+    from gnc.config import ConfigError
+    raise ConfigError(f"guidance refused the problem (invalid-input): {res.message}")

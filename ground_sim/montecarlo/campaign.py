@@ -10,7 +10,6 @@ import dataclasses
 import datetime
 import json
 import math
-import platform
 import signal
 import sys
 import threading
@@ -22,6 +21,7 @@ from typing import TextIO
 from gnc.config import ConfigError
 from ground_sim.montecarlo.dispersions import (CampaignFile, RunInputs, draw_run_inputs, load_campaign_file,
                                                parse_campaign_table)
+from ground_sim.montecarlo.checks import check_case, check_trusted
 from ground_sim.montecarlo.executors import Executor, check_scheduler, make_executor
 from ground_sim.montecarlo.runners import resolve_run_function, run_function_name
 from ground_sim.montecarlo.store import FIRST_COLUMNS, CampaignStore, atomic_write_text
@@ -58,19 +58,26 @@ class CampaignSpec:
         if not (t > 0 and math.isfinite(t)):
             raise ConfigError(f"timeout: must be a finite number of seconds > 0, got {self.timeout_s!r}")
         object.__setattr__(self, "timeout_s", t)
+        check_case(self.run_function, self.case)     # a bad --case is one error, not N failed runs
 
     def inputs(self, index: int) -> RunInputs:
         return draw_run_inputs(self.file.dispersions, self.seed, index, self.case)
 
     def manifest(self) -> dict:
-        import numpy
-        return {"format": FORMAT, "runs": self.runs, "seed": self.seed, "case": self.case,
-                "run_function": self.run_function, "timeout_s": self.timeout_s,
-                "dispersions_digest": self.file.digest(), "dispersions_source": self.file.source,
-                "campaign_file": self.file.to_table(),
-                "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-                "python": platform.python_version(), "numpy": numpy.__version__, "host": platform.node(),
-                "code_version": code_version()}
+        """The campaign's ``manifest.json``: what it is (seed, case, run function, dispersions) and how it was
+        made (the fields of every ``rlv`` manifest, :func:`ground_sim.manifest.build_manifest`)."""
+        from ground_sim.manifest import build_manifest
+        common = build_manifest("montecarlo", guidance={"mode": "deterministic"} if "closed_loop" in
+                                self.run_function else None)
+        common["manifest_format"] = common.pop("format")
+        m = {"format": FORMAT, "runs": self.runs, "seed": self.seed, "case": self.case,
+             "run_function": self.run_function, "timeout_s": self.timeout_s,
+             "dispersions_digest": self.file.digest(), "dispersions_source": self.file.source,
+             "campaign_file": self.file.to_table(), "created_utc": common["started_utc"],
+             "numpy": common["packages"]["numpy"], "host": common["machine"]["host"],
+             "code_version": code_version()}
+        m.update({k: v for k, v in common.items() if k not in m})
+        return m
 
 
 def code_version() -> str | None:
@@ -88,9 +95,17 @@ def code_version() -> str | None:
         return None
 
 
-def spec_from_manifest(m: dict, **override) -> CampaignSpec:
-    if m.get("format") != FORMAT:
-        raise ConfigError(f"manifest: unknown campaign format {m.get('format')!r} (expected {FORMAT!r})")
+def spec_from_manifest(m: dict, trust: bool = False, where="campaign", **override) -> CampaignSpec:
+    """The spec recorded in manifest ``m`` (``override``: the non-None values replace the recorded ones).  The
+    recorded run function must be a registered one unless ``trust`` (``--trust-manifest``)."""
+    if not isinstance(m, dict) or m.get("format") != FORMAT:
+        got = m.get("format") if isinstance(m, dict) else type(m).__name__
+        raise ConfigError(f"{where}/manifest.json: unknown campaign format {got!r} (expected {FORMAT!r})")
+    missing = [k for k in ("campaign_file", "runs", "seed", "case", "run_function", "timeout_s") if k not in m]
+    if missing:
+        raise ConfigError(f"{where}/manifest.json: missing field(s) {missing}")
+    if override.get("run_function") is None:
+        check_trusted(run_function_name(m["run_function"]), trust, where)
     f = parse_campaign_table(m["campaign_file"], "manifest.campaign_file")
     f = dataclasses.replace(f, source=m.get("dispersions_source", ""))
     kw = dict(runs=m["runs"], seed=m["seed"], case=m["case"], file=f, run_function=m["run_function"],
@@ -212,7 +227,7 @@ class CampaignResult:
 def run_campaign(spec: CampaignSpec, out_dir: str | Path | None = None, *, workers: int | None = None,
                  scheduler: str | None = None, executor: Executor | None = None, resume: bool = False,
                  progress: TextIO | None = sys.stderr, checkpoint_every: int = 25, plots: bool = True,
-                 dask_processes: bool = True) -> CampaignResult:
+                 dask_processes: bool = True, trust_manifest: bool = False) -> CampaignResult:
     """Run (or ``resume``) a campaign into ``out_dir`` (``None``: a temporary directory, removed afterwards).
 
     ``executor``: an :class:`~ground_sim.montecarlo.executors.Executor` (not closed here); else one is made from
@@ -230,16 +245,35 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path | None = None, *, worke
     resolve_run_function(spec.run_function)          # fail early on a bad name, before anything is written
     if executor is None:
         check_scheduler(scheduler, workers)
+    store.lock()                                     # held to the end: one campaign process per folder
+    try:
+        return _run_locked(spec, out, store, tmp, workers, scheduler, executor, resume, progress,
+                           checkpoint_every, plots, dask_processes, trust_manifest)
+    finally:
+        store.unlock()
+        if tmp is not None:
+            tmp.cleanup()
+
+
+def _resume_session() -> dict:
+    from ground_sim.manifest import build_manifest
+    m = build_manifest("montecarlo")
+    return {k: m[k] for k in ("started_utc", "argv", "version", "git_commit", "git_dirty", "machine")}
+
+
+def _run_locked(spec, out, store, tmp, workers, scheduler, executor, resume, progress, checkpoint_every, plots,
+                dask_processes, trust_manifest) -> CampaignResult:
     if store.exists():
         if not resume:
             raise ConfigError(f"{out}: already holds a campaign (manifest.json); pass --resume to continue it "
                               f"or choose another --out")
-        old = spec_from_manifest(store.read_manifest())
+        man = store.read_manifest()
+        old = spec_from_manifest(man, trust=trust_manifest or man.get("run_function") == spec.run_function,
+                                 where=out)
         _check_same(old, spec, out)
-        if old.runs != spec.runs or old.timeout_s != spec.timeout_s:
-            man = store.read_manifest()
-            man.update(runs=spec.runs, timeout_s=spec.timeout_s)
-            store.write_manifest(man)
+        man.update(runs=spec.runs, timeout_s=spec.timeout_s)
+        man.setdefault("resumes", []).append(_resume_session())
+        store.write_manifest(man)
     else:
         if out.exists() and any(out.glob("runs.*")):
             raise ConfigError(f"{out}: holds run files but no manifest.json; choose another --out")
@@ -317,10 +351,7 @@ def run_campaign(spec: CampaignSpec, out_dir: str | Path | None = None, *, worke
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=float, allow_nan=True) + "\n")
     if plots and rows and tmp is None:
         summary["plots"] = [str(p) for p in plot_campaign(out, rows, spec.file.criteria)]
-    res = CampaignResult(spec, summary, rows, None if tmp else out, None if tmp else table_path, interrupted)
-    if tmp is not None:
-        tmp.cleanup()
-    return res
+    return CampaignResult(spec, summary, rows, None if tmp else out, None if tmp else table_path, interrupted)
 
 
 # ---------------------------------------------------------------------------------------------- re-fly
@@ -356,11 +387,12 @@ class CampaignRun:
         return resolve_run_function(self.run_function)(self.inputs)
 
 
-def load_campaign_run(campaign_dir: str | Path, index: int) -> CampaignRun:
+def load_campaign_run(campaign_dir: str | Path, index: int, trust: bool = False) -> CampaignRun:
     """Re-draw run ``index`` of the campaign in ``campaign_dir`` from its manifest; checks the re-drawn inputs
-    against the recorded ones bitwise (a mismatch means the dispersion code changed since the campaign)."""
+    against the recorded ones bitwise (a mismatch means the dispersion code changed since the campaign).
+    ``trust``: allow an unregistered run function (see :func:`spec_from_manifest`)."""
     store = CampaignStore(campaign_dir)
-    spec = spec_from_manifest(store.read_manifest())
+    spec = spec_from_manifest(store.read_manifest(), trust=trust, where=campaign_dir)
     if not (isinstance(index, int) and 0 <= index < spec.runs):
         raise ConfigError(f"--run: index {index!r} out of range for a campaign of {spec.runs} runs (0..{spec.runs - 1})")
     inputs = spec.inputs(index)

@@ -82,6 +82,10 @@ def _replay_setup(case: str | None):
     return _CACHE[key]
 
 
+#: public name of the open-loop case loader (``ground_sim.montecarlo.checks`` validates ``--case`` with it)
+replay_setup = _replay_setup
+
+
 def open_loop_run(inputs) -> dict:
     """Open-loop stand-in: the dispersed plant flies the case's fixed command history (no controller).
 

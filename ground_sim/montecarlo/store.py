@@ -182,7 +182,38 @@ class CampaignStore:
         self.dir = Path(out_dir)
         self.manifest_path = self.dir / "manifest.json"
         self.journal_path = self.dir / "runs.jsonl"
+        self.lock_path = self.dir / "campaign.lock"
         self._fh = None
+        self._lock = None
+
+    # -- lock: one campaign process per folder (a second --resume while one runs would fly runs twice)
+    def lock(self) -> None:
+        """Take the folder's exclusive lock (``fcntl.flock`` on ``campaign.lock``, released by :meth:`unlock`
+        or when the process dies); ConfigError if another process holds it.  Guarded by
+        ``tests/unit/ground_sim/montecarlo/test_campaign_checks.py::test_second_campaign_on_a_locked_folder``."""
+        import fcntl
+        self.dir.mkdir(parents=True, exist_ok=True)
+        fh = open(self.lock_path, "a+")
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            raise ConfigError(f"{self.dir}: another rlv montecarlo is running on this campaign (it holds "
+                              f"{self.lock_path.name}); wait for it to finish or stop it, then --resume") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"{os.getpid()}\n")
+        fh.flush()
+        self._lock = fh
+
+    def unlock(self) -> None:
+        if self._lock is not None:
+            import fcntl
+            try:
+                fcntl.flock(self._lock.fileno(), fcntl.LOCK_UN)
+            finally:
+                self._lock.close()
+                self._lock = None
 
     # -- manifest
     def exists(self) -> bool:
