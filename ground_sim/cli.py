@@ -24,7 +24,12 @@ COMMANDS = {
     "study": "closed-loop comparison of Figures 7-9 beside the paper's numbers",
     "hil": "hardware-in-the-loop bench: plant, flight software, fault proxy",
     "montecarlo": "Monte Carlo campaign of dispersed flights (process pool or Dask)",
+    "envelope": "solve (or fly, --closed-loop) a grid of initial conditions around Table 2",
 }
+
+
+#: commands that write their own ``manifest.json`` (a resumable campaign folder; the CLI's fields are in it)
+OWNS_MANIFEST = frozenset({"montecarlo", "envelope"})
 
 
 class _VersionAction(argparse.Action):
@@ -96,13 +101,17 @@ def _begin(args, argv, started) -> None:
     if out is None or getattr(args, "ready_file", None):
         return
     args.out_checked = prepare_out(out, command)
-    if not getattr(args, "owns_manifest", False):
+    if not _owns_manifest(args):
         write_manifest(args.out_checked, args.manifest, status="running")
+
+
+def _owns_manifest(args) -> bool:
+    return getattr(args, "owns_manifest", False) or getattr(args, "command", None) in OWNS_MANIFEST
 
 
 def _end(args, code: int) -> None:
     out = getattr(args, "out_checked", None)
-    if out is None or getattr(args, "owns_manifest", False):
+    if out is None or _owns_manifest(args):
         return
     from ground_sim.manifest import write_manifest
     try:
