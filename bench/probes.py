@@ -8,7 +8,7 @@ or raises :class:`NotAvailable` with a reason (e.g. the module exists but not th
 
 Adding a measurement is one function here::
 
-    @probe("hil_rtt", "HIL link round trip", needs=("ground_sim.hil.node:PlantNode",))
+    @probe("hil_rtt", "HIL link round trip", needs=("ground_sim.hil.run:run_hil",))
     def hil_rtt(quick: bool) -> dict:
         ...
         return dict(value=median_s, unit="s", p95=..., packets=n)
