@@ -24,18 +24,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gnc.guidance.lcvx_model import (LcvxProblem, Reference, evaluate_reference, initial_state_vector,
-                                     point_mass_defects, straight_line_reference)
-from gnc.guidance.lcvx_socp import IZ, NV, LcvxSocp, SocpResult
+from gnc.guidance.lcvx_model import (LcvxProblem, evaluate_reference, initial_state_vector, point_mass_defects,
+                                     straight_line_reference)
+from gnc.guidance.lcvx_search import FIXED_POINT_MAX, Planner
 
 __all__ = ["LcvxProblem", "LcvxSolution", "solve_lcvx", "solve_at_tf", "initial_guess_6dof", "lcvx_reference",
            "problem_from_guidance", "OBJECTIVES", "STATUSES"]
 
 OBJECTIVES = ("fuel", "landing-error")
-STATUSES = ("converged", "infeasible", "solver-failed", "invalid-input")
-GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-FIXED_POINT_MAX = 6        # re-solves at the optimum, at most
-TOL_TF = 1e-2              # relative width of the final t_f bracket (the fuel is flat there: test_lcvx_search)
+#: converged: a self-consistent plan (fixed point settled); unsettled: a plan whose linearised drag did not
+#: settle (returned, not to be flown); infeasible: no t_f admits a plan; invalid-input: see the message
+STATUSES = ("converged", "unsettled", "infeasible", "invalid-input")
 
 
 @dataclass
@@ -130,126 +129,6 @@ def problem_from_guidance(problem, x0=None, K: int | None = None, aoa: bool = Fa
 LcvxProblem.from_guidance_problem = staticmethod(problem_from_guidance)
 
 
-# ---------------------------------------------------------------------------------------------- the search
-class _Planner:
-    """Solves of one problem: one SOCP (and one Clarabel solver) per structure, counted and timed."""
-
-    def __init__(self, prob: LcvxProblem):
-        self.prob = prob
-        self.socp = {False: LcvxSocp(prob, False), True: LcvxSocp(prob, True)}
-        self.times: list[float] = []
-
-    def solve(self, t_f, ref, free, objective, d_max=0.0) -> tuple[float, SocpResult]:
-        sp_ = self.socp[free]
-        sp_.set_objective(objective)
-        res = sp_.solve(t_f, ref, d_max, self.prob.rf_m[1:])
-        self.times.append(res.solve_time_s)
-        if not res.feasible:
-            return math.inf, res
-        x = res.x
-        cost = -x[(self.prob.K - 1) * NV + IZ] if objective == "fuel" else x[sp_.i_d] * sp_.sc.L
-        return float(cost), res
-
-    def trajectory(self, res: SocpResult, free: bool):
-        return self.socp[free].unpack(res.x)
-
-    def reference(self, res: SocpResult, free: bool) -> Reference:
-        r, v, m, _u, _s = self.trajectory(res, free)
-        return evaluate_reference(self.prob, r, v, m)
-
-    def search(self, ref, free, objective, d_max=0.0, t_start=None, stop_below=-math.inf, tol_rel=TOL_TF):
-        """Bracket, then golden-section search of t_f for the least cost (``inf`` where infeasible).
-
-        Each evaluation is a short fixed point: one solve with the exogenous terms of the nearest t_f solved so
-        far, one re-solve with the terms of that solution (drag depends on t_f strongly enough that a reference
-        from another t_f biases the comparison; after one re-solve the cost is within ~1e-4 of its fixed point,
-        test_lcvx_search).  Returns ``(t_best, cost_best, res_best, ref_best)``; ``res_best`` is None when no
-        t_f was feasible."""
-        p = self.prob
-        lo, hi = p.tf_min_s, p.tf_max_s
-        memo: dict[float, tuple[float, SocpResult, Reference]] = {}
-
-        def f(t):
-            t = min(max(t, lo), hi)
-            if t not in memo:
-                feas = [s for s in memo if memo[s][1].feasible]
-                r0 = memo[min(feas, key=lambda s: abs(s - t))][2] if feas else ref
-                cost, res = self.solve(t, r0, free, objective, d_max)
-                r1 = r0
-                if res.feasible:
-                    r1 = self.reference(res, free)
-                    cost2, res2 = self.solve(t, r1, free, objective, d_max)
-                    if res2.feasible:     # else keep the first solve (marginal cases near the fuel limit)
-                        cost, res = cost2, res2
-                    else:
-                        r1 = r0
-                memo[t] = (cost, res, r1)
-            return memo[t][0]
-
-        def best():
-            t = min(memo, key=lambda s: memo[s][0])
-            ok = math.isfinite(memo[t][0])
-            return t, memo[t][0], (memo[t][1] if ok else None), memo[t][2]
-
-        t0 = min(max(t_start or p.tf_guess_s, lo), hi)
-        b = t0
-        if not math.isfinite(f(b)):                 # scan outwards for a feasible start
-            for fac in (1.3, 0.75, 1.7, 0.55, 2.3, 0.4, 3.2):
-                b = min(max(t0 * fac, lo), hi)
-                if math.isfinite(f(b)):
-                    break
-            else:
-                return best()
-        if f(b) <= stop_below:
-            return best()
-        h = 0.1 * b
-        a, c = b - h, b + h
-        if f(c) < f(b):                             # expand forwards
-            while f(c) < f(b) and c < hi:
-                a, b, c = b, c, min(c + (c - a) / GOLDEN, hi)
-        elif f(a) < f(b):                           # expand backwards
-            while f(a) < f(b) and a > lo:
-                c, b, a = b, a, max(a - (c - a) / GOLDEN, lo)
-        if f(b) <= stop_below:
-            return best()
-        while c - a > tol_rel * b:                  # parabolic step through (a, b, c), golden when it fails
-            x = _parabola_vertex(a, b, c, f(a), f(b), f(c))
-            if not (a < x < c) or abs(x - b) < 0.25 * tol_rel * b:
-                x = b + (1 - GOLDEN) * (c - b) if (c - b) > (b - a) else b - (1 - GOLDEN) * (b - a)
-            if f(x) < f(b):
-                a, b, c = (b, x, c) if x > b else (a, x, b)
-            else:
-                a, c = (a, x) if x > b else (x, c)
-            if f(b) <= stop_below:
-                break
-        return best()
-
-    def fixed_point(self, t_f, ref, free, objective, d_max, iters, tol_w, first=None):
-        """Re-solve at ``t_f`` with the terms of the previous solution (``first``: the solve of ``ref`` at
-        ``t_f`` if already done) until they move by less than ``tol_w``: ``(cost, res, ref, change)``."""
-        cost, res = first if first is not None else self.solve(t_f, ref, free, objective, d_max)
-        change = math.inf
-        for _ in range(iters):
-            if res is None or not res.feasible:
-                break
-            new = self.reference(res, free)
-            change = float(np.max(np.abs(new.w - ref.w)))
-            ref = new
-            if change < tol_w:
-                break
-            cost, res = self.solve(t_f, ref, free, objective, d_max)
-        return cost, res, ref, change
-
-
-def _parabola_vertex(a, b, c, fa, fb, fc) -> float:
-    """Abscissa of the vertex of the parabola through three points (nan if not a finite minimum)."""
-    if not (math.isfinite(fa) and math.isfinite(fc)):
-        return math.nan
-    num = (b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)
-    den = (b - a) * (fb - fc) - (b - c) * (fb - fa)
-    return b - 0.5 * num / den if den > 0 else math.nan
-
-
 def _empty_solution(status, message, objective, prob: LcvxProblem | None, n=0, t0=None) -> LcvxSolution:
     e3, e1 = np.zeros((0, 3)), np.zeros(0)
     target = np.asarray(prob.rf_m, float) if prob is not None else np.zeros(3)
@@ -289,37 +168,48 @@ def solve_lcvx(prob: LcvxProblem, objective: str = "fuel", K: int | None = None,
         why = f"malformed problem: {exc}"
     if why:
         return _empty_solution("invalid-input", why, objective, None if not isinstance(prob, LcvxProblem) else prob)
-    pl = _Planner(prob)
-    ref = evaluate_reference(prob, *straight_line_reference(prob))
+    pl = Planner(prob)
+    ref = evaluate_reference(prob, *straight_line_reference(prob)).evaluated_only()
     reachable, free, d_max, message, t_start = None, False, 0.0, "", None
     if objective == "landing-error":
+        # Blackmore's first problem lands on the target whenever it is reachable, and its second is then the
+        # minimum-fuel problem to it: try that first, it decides the common case in one search
+        sol = _fuel_plan(pl, prob, ref, False, 0.0, None, tol_w, objective, "", True, t0)
+        if sol.converged:
+            return sol
         d_tol = max(1e-6 * pl.socp[True].sc.L, 0.05)       # the target itself counts as reached (m)
         t_b, d_b, res_b, ref = pl.search(ref, True, "landing-error", stop_below=d_tol)
-        if res_b is None:
+        if res_b is not None:
+            d_b, res_b, ref, change = pl.fixed_point(t_b, ref, True, "landing-error", 0.0, FIXED_POINT_MAX, tol_w)
+            if res_b.feasible and d_b > d_tol:     # the terms moved: search again from the fixed point's terms
+                t2, d2, res2, ref2 = pl.search(ref, True, "landing-error", t_start=t_b, stop_below=d_tol)
+                if res2 is not None and d2 < d_b:
+                    t_b, d_b, ref = t2, d2, ref2
+        if res_b is None or not res_b.feasible:
             return _no_plan(pl, prob, objective, "no landing possible at any final time in "
                             f"[{prob.tf_min_s:g}, {prob.tf_max_s:g}] s (fuel, thrust or glide slope)", t0)
-        d_fp, res_fp, ref_fp, _ = pl.fixed_point(t_b, ref, True, "landing-error", 0.0, FIXED_POINT_MAX, tol_w)
-        if res_fp is not None and res_fp.feasible:
-            d_b, ref = d_fp, ref_fp
-        if d_b > d_tol:       # the terms moved: search again from the fixed point's reference
-            t2, d2, res2, ref2 = pl.search(ref, True, "landing-error", t_start=t_b, stop_below=d_tol)
-            if res2 is not None and d2 <= d_b:
-                t_b, d_b, ref = t2, d2, ref2
         reachable = bool(d_b <= d_tol)
         if not reachable:
             free, d_max = True, d_b * (1 + 1e-4) + 1e-3
             message = f"target out of reach: nearest landing point {d_b:.1f} m from it"
         t_start = t_b
+    return _fuel_plan(pl, prob, ref, free, d_max, t_start, tol_w, objective, message, reachable, t0)
+
+
+def _fuel_plan(pl, prob, ref, free, d_max, t_start, tol_w, objective, message, reachable, t0) -> LcvxSolution:
+    """Minimum fuel to the target (``free`` False) or to within ``d_max`` of it: search, then fixed point."""
     t_b, cost, res_b, ref = pl.search(ref, free, "fuel", d_max, t_start=t_start)
     if res_b is None:
         return _no_plan(pl, prob, objective, "no feasible final time" + (f" ({message})" if message else ""), t0)
     cost, res, ref, change = pl.fixed_point(t_b, ref, free, "fuel", d_max, FIXED_POINT_MAX, tol_w)
-    if res is None or not res.feasible:     # marginal case: the search's own plan stands
-        res, change = res_b, math.inf
+    status = "converged"
+    if not res.feasible:
+        res, change, status = res_b, math.inf, "unsettled"
         message = (message + "; " if message else "") + f"fixed point infeasible at t_f = {t_b:.2f} s"
     elif change >= 10 * tol_w:
+        status = "unsettled"
         message = (message + "; " if message else "") + f"drag fixed point not settled ({change:.2g} m/s^2)"
-    return _package(pl, prob, objective, res, free, "converged", message or "ok", reachable, change, t0)
+    return _package(pl, prob, objective, res, free, status, message or "ok", reachable, change, t0)
 
 
 def solve_at_tf(prob: LcvxProblem, t_f: float, objective: str = "fuel", tol_w: float = 1e-2,
@@ -344,22 +234,22 @@ def solve_at_tf(prob: LcvxProblem, t_f: float, objective: str = "fuel", tol_w: f
     why = prob.check() if objective in OBJECTIVES else f"objective: expected one of {OBJECTIVES}"
     if why:
         return _empty_solution("invalid-input", why, str(objective), prob)
-    pl = _Planner(prob)
+    pl = Planner(prob)
     free = objective == "landing-error"
-    ref = evaluate_reference(prob, *straight_line_reference(prob))
+    ref = evaluate_reference(prob, *straight_line_reference(prob)).evaluated_only()
     _c, res, _ref, change = pl.fixed_point(float(t_f), ref, free, objective, 0.0, iters, tol_w)
     if not res.feasible:
         return _no_plan(pl, prob, objective, f"SOCP {res.status} at t_f = {t_f:g} s", t0)
     return _package(pl, prob, objective, res, free, "converged", "ok", None, change, t0)
 
 
-def _no_plan(pl: _Planner, prob, objective, why, t0) -> LcvxSolution:
+def _no_plan(pl: Planner, prob, objective, why, t0) -> LcvxSolution:
     sol = _empty_solution("infeasible", why, objective, prob, len(pl.times), t0)
     sol.socp_times_s = list(pl.times)
     return sol
 
 
-def _package(pl: _Planner, prob, objective, res, free, status, message, reachable, change, t0) -> LcvxSolution:
+def _package(pl: Planner, prob, objective, res, free, status, message, reachable, change, t0) -> LcvxSolution:
     r, v, m, u, s = pl.trajectory(res, free)
     t = np.linspace(0.0, res.t_f, prob.K)
     sol = LcvxSolution(status, message, objective, t, r, v, m, m[:, None] * u, m * s, t_f=res.t_f,
