@@ -18,10 +18,10 @@ and nothing else in the documentation is a measured output.  ``NAME`` is a :data
 blocks show it, in the repository root with this interpreter (``python -m ground_sim.cli`` for ``rlv``), and a
 block is rewritten only when its run succeeded (a failed run leaves the old block and is reported).
 
-The stamp names the *code tree*: the git tree of the working copy without the documentation files
+The stamp names the *code tree*: the git tree of the working copy without the documentation pages
 (:data:`DOC_PATHS`), so that committing the regenerated documentation does not make it stale.  ``--check``
 recomputes it and lists every block whose stamp names another tree (stale), every marker without a registered
-block and every registered block that no document shows; exit 1 if any.  ``--only`` takes block or run names and
+block and every registered block that no document shows; exit 1 if a block is stale, unstamped or unknown.  ``--only`` takes block or run names and
 refreshes just those.  Guarded by ``tests/unit/bench/test_report.py``.
 """
 from __future__ import annotations
@@ -41,7 +41,9 @@ from typing import Callable
 
 from bench.machine import REPO, cpu_model
 
-DOC_PATHS = ("README.md", "docs")                 # files holding generated blocks, excluded from the code tree
+# the pages holding generated blocks (git pathspecs), left out of the code tree; other files in docs/ (a grid
+# file that a shown command reads) are code
+DOC_PATHS = ("README.md", "docs/*.md")
 OUT_ROOT = Path("out") / "report"                 # artefacts of the runs (git-ignored)
 BEGIN = re.compile(r"^<!-- begin generated: (?P<name>[\w.-]+) -->[ \t]*$", re.M)
 END = "<!-- end generated: {name} -->"
@@ -102,7 +104,10 @@ def _out(name: str) -> str:
 
 RUNS = {r.name: r for r in (
     Run("solve", ("rlv", "solve")),
+    Run("solve-lcvx", ("rlv", "solve", "--planner", "lcvx")),
     Run("cases", ("rlv", "cases")),
+    Run("envelope", ("rlv", "envelope", "--grid", "docs/envelope_small.toml", "--workers", "2", "--out",
+                     _out("envelope")), ok=(0, 1), out="envelope"),
     Run("replay", ("rlv", "replay", "ground_sim/data/replay_default.toml", "--out", _out("replay")), out="replay"),
     Run("sim", ("rlv", "sim", "--deterministic")),
     Run("study", ("rlv", "study", "--deterministic")),
@@ -120,7 +125,9 @@ RUNS = {r.name: r for r in (
 
 BLOCKS = {b.name: b for b in (
     Block("solve", "solve"),
+    Block("solve-lcvx", "solve-lcvx"),
     Block("cases", "cases"),
+    Block("envelope", "envelope"),
     Block("cases-short", "cases", keep=head(4, tail=1)),
     Block("replay", "replay"),
     Block("sim", "sim"),
@@ -148,41 +155,33 @@ def git(*args, env=None, repo: Path = REPO) -> str:
 
 
 def code_state(repo: Path = REPO) -> dict:
-    """Commit, dirty flag and code tree of the working copy, documentation files left out.
+    """Commit, dirty flag and code tree of the working copy, documentation pages left out.
 
     Returns
     -------
     dict
-        ``commit`` (HEAD, or None outside git), ``dirty`` (tracked changes or untracked files outside
-        :data:`DOC_PATHS`) and ``tree``: the tree object of the working copy as ``git add -A`` would stage it,
-        without :data:`DOC_PATHS`, written from a scratch index (the real index is not touched).
+        ``commit`` (HEAD, or None outside git), ``tree``: the tree object of the working copy as ``git add -A``
+        would stage it, without the :data:`DOC_PATHS` pages, written from a scratch index (the real index is
+        not touched), and ``dirty``: whether it differs from HEAD's tree without them.
     """
     commit = git("rev-parse", "HEAD", repo=repo) or None
     if commit is None:
         return dict(commit=None, dirty=None, tree=None)
     index = git("rev-parse", "--path-format=absolute", "--git-path", "index", repo=repo)
+    tree = _code_tree(repo, ("add", "-A", "--", "."), index)
+    return dict(commit=commit, dirty=tree != _code_tree(repo, ("read-tree", commit)), tree=tree)
+
+
+def _code_tree(repo: Path, fill: tuple, index: str | None = None) -> str | None:
+    """Tree of a scratch index (a copy of ``index``, then ``git *fill``) without the documentation pages."""
     with tempfile.TemporaryDirectory() as tmp:
         scratch = Path(tmp) / "index"
         if index and Path(index).exists():
             shutil.copyfile(index, scratch)
         env = {**os.environ, "GIT_INDEX_FILE": str(scratch)}
-        git("add", "-A", "--", ".", env=env, repo=repo)
+        git(*fill, env=env, repo=repo)
         git("rm", "-r", "-q", "--cached", "--ignore-unmatch", "--", *DOC_PATHS, env=env, repo=repo)
-        tree = git("write-tree", env=env, repo=repo) or None
-    head_tree = git("rev-parse", f"{commit}^{{tree}}", repo=repo)
-    committed = git("ls-tree", head_tree, repo=repo).splitlines()
-    keep = [ln for ln in committed if ln.split("\t", 1)[-1] not in DOC_PATHS]
-    head_code = _mktree(keep, repo)
-    return dict(commit=commit, dirty=tree != head_code, tree=tree)
-
-
-def _mktree(lines: list, repo: Path) -> str:
-    try:
-        res = subprocess.run(["git", "mktree"], cwd=repo, input="\n".join(lines) + "\n", capture_output=True,
-                             text=True, timeout=30)
-    except (OSError, subprocess.SubprocessError):
-        return ""
-    return res.stdout.strip()
+        return git("write-tree", env=env, repo=repo) or None
 
 
 def load_average() -> str:

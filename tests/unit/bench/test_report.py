@@ -114,9 +114,13 @@ def test_code_tree_ignores_the_documents_and_follows_the_code(repo):
     s1 = report.code_state(repo)
     assert s1["tree"] != s0["tree"] and s1["dirty"] is True
     (repo / "code.py").write_text("x = 1\n")
+    assert report.code_state(repo) == s0
     (repo / "new_module.py").write_text("y = 1\n")               # an untracked file is part of the tree
     s2 = report.code_state(repo)
     assert s2["tree"] not in (s0["tree"], s1["tree"]) and s2["dirty"] is True
+    (repo / "new_module.py").unlink()
+    (repo / "docs" / "grid.toml").write_text("[g]\n")           # a non-page file in docs/ (a shown input) too
+    assert report.code_state(repo)["tree"] != s0["tree"]
 
 
 def test_check_tells_fresh_from_stale_and_unknown(repo):
