@@ -35,6 +35,7 @@ class Plan:
     coldproc: bool = True
     probes: bool = True
     subproblem: bool = True
+    embersarc: bool = True
     loop_study_cases: tuple = ("SCVxTime1", "LosslessTime2")
     loop_study_reps: int = 3
     quick: bool = False
@@ -79,6 +80,9 @@ def run(plan: Plan, progress) -> dict:
                                for c in plan.baseline_cases]
     else:
         report["baselines"] = []
+    if plan.embersarc:
+        from bench.baselines.embersarc import bench_embersarc
+        report["embersarc"] = bench_embersarc(plan.quick, progress=progress)
     if plan.subproblem:
         from bench.subproblem import study
         report["subproblem"] = study("SCVxTime1", quick=plan.quick, progress=progress)
@@ -116,20 +120,35 @@ def machine_factor(report: dict) -> float:
     return f if math.isfinite(f) else 1.0
 
 
+def clarabel_cpu_per_ip(s: dict) -> float:
+    """Clarabel's CPU time per interior-point iteration of a solve summary: the CPU time of the solves times
+    Clarabel's share of their wall time, over the IP iterations (medians)."""
+    return ratio(s["cpu"]["median"] * ratio(s["clarabel"]["median"], s["latency"]["median"]),
+                 s["solver_iterations"]["median"])
+
+
 def _cvxpy_speedup(report, case):
     b = next((x for x in report.get("baselines", []) if x["case"] == case), None)
     c = _guid(report, case)
     if b is None or c is None or "cvxpy-param+clarabel" not in b["baselines"]:
         return math.nan, ""
     e = b["baselines"]["cvxpy-param+clarabel"]
-    n_ours = c["cold"]["iterations"]["median"]
+    s = c["cold"]
+    n_ours = s["iterations"]["median"]
     n_tr = e["cold"]["iterations"]
-    full = e["cold"]["full_solve"]["median"]
-    note = "same run, side by side"
+    if "replay_cpu" in e["cold"] and "cpu" in s:
+        # CPU: the baseline's calls on our iterations + what our loop spends around its solver
+        around = s["cpu"]["median"] * (1.0 - ratio(s["clarabel"]["median"], s["latency"]["median"]))
+        full = e["cold"]["replay_cpu"]["median"] + around
+        ours = s["cpu"]["median"]
+        note = "CPU times, same iterations"
+    else:
+        full, ours = e["cold"]["full_solve"]["median"], s["latency"]["median"]
+        note = "wall times, same iterations"
     if n_tr and n_ours and n_tr != n_ours:
         full = full * n_ours / n_tr
-        note = f"baseline scaled from {n_tr} replayed to {n_ours:.0f} of our iterations"
-    return ratio(full, c["cold"]["latency"]["median"]), note
+        note += f"; baseline scaled from {n_tr} replayed to {n_ours:.0f} of our iterations"
+    return ratio(full, ours), note
 
 
 def targets(report: dict) -> list[Target]:
@@ -151,13 +170,13 @@ def targets(report: dict) -> list[Target]:
         conv = s["statuses"].get("converged", 0) == s["n"]
         what = f"{r:.2f}x of {base * 1e3:.0f} ms" if r is not None else "80 ms on the issue's machine"
         # a fast answer that does not converge is no answer
-        out.append(Target(f"{case} K={c['K']} {mode}, median", s["latency"]["median"], limit, "<=", "s",
-                          f"{what}, {sc}" + ("" if conv else "; NOT all converged"), valid=conv))
+        out.append(Target(f"{case} K={c['K']} {mode}, median CPU time", s["cpu"]["median"], limit, "<=", "s",
+                          f"{what}, {sc}; wall {fmt_time(s['latency']['median'])}"
+                          + ("" if conv else "; NOT all converged"), valid=conv))
     c = _guid(report, "SCVxTime1")
     if c is not None:
         s = c["cold"]
-        per_ip = ratio(s["clarabel"]["median"], s["solver_iterations"]["median"])
-        out.append(Target("Clarabel per IP iteration, SCVxTime1 K=30 cold", per_ip,
+        out.append(Target("Clarabel per IP iteration, SCVxTime1 K=30 cold (CPU)", clarabel_cpu_per_ip(s),
                           0.25 * B["clarabel_per_ip_iteration_s"] * f, "<=", "s",
                           f"0.25x of {B['clarabel_per_ip_iteration_s'] * 1e3:.2f} ms, {sc}"))
         tot = s["latency"]["median"]
@@ -175,18 +194,19 @@ def targets(report: dict) -> list[Target]:
     if math.isfinite(sp_):
         out.append(Target("speed-up vs CVXPY + Clarabel, full cold solve (SCVxTime1)", sp_, 5.0, ">=", "x", note))
     emb = report.get("embersarc")
-    if emb:
+    if emb and emb.get("available"):
         out.append(Target("speed-up vs CVXPY + ECOS rebuild loop (nondim, K=50)", emb.get("speedup", math.nan), 20.0,
                           ">=", "x", emb.get("note", "")))
     pr = report.get("probes", {})
     cl = pr.get("closed_loop", {})
     if cl.get("available"):
-        out.append(Target("closed-loop SIL real-time factor (deterministic, nominal flight)", cl["value"], 30.0 / f,
-                          ">=", "", f"30x, {sc}; ended by {cl.get('ended_by')}"))
+        out.append(Target("closed-loop SIL real-time factor (deterministic, nominal flight, CPU)",
+                          cl.get("realtime_factor_cpu", math.nan), 30.0 / f, ">=", "",
+                          f"30x, {sc}; wall {cl['value']:.1f}x; ended by {cl.get('ended_by')}"))
     mc = pr.get("montecarlo", {})
     if mc.get("available"):
-        out.append(Target("Monte Carlo runs / min on 2 workers", mc["value"], 60.0 / f, ">=", "",
-                          f"60 / min, {sc}; {mc.get('runs')} runs"))
+        out.append(Target("Monte Carlo runs / min on 2 workers (per-run CPU)", mc.get("runs_per_min_cpu", math.nan),
+                          60.0 / f, ">=", "", f"60 / min, {sc}; wall {mc['value']:.1f} / min over {mc.get('runs')} runs"))
     return out
 
 

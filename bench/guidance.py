@@ -92,10 +92,16 @@ def record(res, wall: float, setup_s: float = 0.0) -> dict:
 
 
 def timed_solve(g, x0, q0_fixed, reference=None, setup_s: float = 0.0) -> tuple:
+    """One ``g.solve``: its figures (:func:`record`) plus ``cpu``, the process CPU time of the call -- on a
+    shared machine the wall clock also counts the time other processes held the core; CPU time does not."""
     gc.collect()
+    c0 = time.process_time()
     t0 = time.perf_counter()
     res = g.solve(x0, q0_fixed, reference=reference)
-    return res, record(res, time.perf_counter() - t0, setup_s)
+    wall = time.perf_counter() - t0
+    rec = record(res, wall, setup_s)
+    rec["cpu"] = time.process_time() - c0
+    return res, rec
 
 
 def solver_setup(g, q0_fixed: bool) -> float:
@@ -108,7 +114,7 @@ def summary_of(samples: list[dict]) -> dict:
     """Distributions of the per-solve figures (latency = ``total``), statuses and iteration counts."""
     out = {"n": len(samples), "latency": summarize([s["total"] for s in samples])}
     for k in ("discretize", "assemble", "solve", "clarabel", "clarabel_reported", "solve_interface", "other",
-              "overhead", "overhead_reported", "iterations", "solver_iterations", "sigma_s", "final_mass_kg"):
+              "overhead", "overhead_reported", "iterations", "solver_iterations", "sigma_s", "final_mass_kg", "cpu"):
         out[k] = summarize([s[k] for s in samples])
     st = {}
     for s in samples:

@@ -130,8 +130,8 @@ def montecarlo(quick: bool) -> dict:
     estimated from the SIL flight's wall time (two flights in parallel, no worker start-up), and says so."""
     if quick:
         fig, _res = _sil_run(quick)
-        raise NotAvailable(f"quick mode runs no campaign; estimate from the SIL flight: 2 workers x 60 s / "
-                           f"{fig['wall_s']:.1f} s = {120.0 / fig['wall_s']:.1f} runs/min if both cores were free")
+        raise NotAvailable(f"quick mode runs no campaign; estimate from the nominal SIL flight: 2 workers x 60 s / "
+                           f"{fig['cpu_s']:.1f} CPU s = {120.0 / fig['cpu_s']:.1f} runs/min")
     from bench.throughput import montecarlo_rate
     return montecarlo_rate(runs=12, workers=2)
 

@@ -5,13 +5,14 @@ from bench.stats import fmt_num, fmt_ratio, fmt_time, ratio, render_table
 
 
 def _per_ip(report) -> list[str]:
+    from bench.cli import clarabel_cpu_per_ip
     rows = []
     for c in report.get("guidance", []):
         for mode in ("cold", "warm"):
             s = c[mode]
-            rows.append([f"{c['case']} {mode}", f"{s['iterations']['median']:.0f}",
-                         f"{s['solver_iterations']['median']:.0f}",
-                         fmt_time(ratio(s["clarabel"]["median"], s["solver_iterations"]["median"])),
+            rows.append([f"{c['case']} {mode}", fmt_time(s["cpu"]["median"]), fmt_time(s["latency"]["median"]),
+                         f"{s['iterations']['median']:.0f}", f"{s['solver_iterations']['median']:.0f}",
+                         fmt_time(clarabel_cpu_per_ip(s)),
                          fmt_num(ratio(s["discretize"]["median"], s["latency"]["median"]), ".3f"),
                          fmt_num(ratio(s["latency"]["median"] - s["clarabel"]["median"], s["latency"]["median"]),
                                  ".3f")])
@@ -28,17 +29,17 @@ def render_subproblem(sub: dict) -> list[str]:
           k["soc_max_dim"], k["kkt_dim"], k["kkt_nnz_upper"], ldl["nnz_L"]]],
         "\n8. One subproblem (the first of a cold solve): KKT size; Clarabel's own timers per interior-point "
         "iteration against one\n   LDL factorisation + solve of a KKT matrix of the same structure (x LDL: median "
-        "of interleaved pairs, trustworthy; times absolute)"))
-    rows = [["Clarabel, gnc settings", fmt_time(br["wall"]), fmt_time(br["ip"]), fmt_time(br["kkt_update"]),
-             fmt_time(br["kkt_solve"]), f"{br['iterations']:.0f}", fmt_ratio(br["ip_over_ldl"])],
-            ["Clarabel, iterative refinement off", fmt_time(br0["wall"]), fmt_time(br0["ip"]),
-             fmt_time(br0["kkt_update"]), fmt_time(br0["kkt_solve"]), f"{br0['iterations']:.0f}",
-             fmt_ratio(br0["ip_over_ldl"])],
-            [f"one LDL ({ldl['method']}; paired median {fmt_time(br['ldl_s'])})", "-", fmt_time(ldl["total_s"]),
-             fmt_time(ldl["factor_s"]),
-             fmt_time(ldl["solve_s"]), "-", "1.00x"]]
-    out.append(render_table(["per IP iteration", "wall/it", "IP iteration", "kkt update / factor",
-                             "kkt solve / solve", "IP it", "x LDL"], rows))
+        "of interleaved pairs of CPU times; Clarabel's own timers are wall)"))
+    rows = [["Clarabel, gnc settings", fmt_time(br["cpu_per_ip"]), fmt_time(br["wall"]), fmt_time(br["ip"]),
+             fmt_time(br["kkt_update"]), fmt_time(br["kkt_solve"]), f"{br['iterations']:.0f}",
+             fmt_ratio(br["ip_over_ldl"])],
+            ["Clarabel, iterative refinement off", fmt_time(br0["cpu_per_ip"]), fmt_time(br0["wall"]),
+             fmt_time(br0["ip"]), fmt_time(br0["kkt_update"]), fmt_time(br0["kkt_solve"]),
+             f"{br0['iterations']:.0f}", fmt_ratio(br0["ip_over_ldl"])],
+            [f"one LDL + solve ({ldl['method']})", fmt_time(br["ldl_cpu_s"]), "-", fmt_time(ldl["total_s"]),
+             fmt_time(ldl["factor_s"]), fmt_time(ldl["solve_s"]), "-", "1.00x"]]
+    out.append(render_table(["per IP iteration", "CPU/it", "wall/it", "IP iteration", "kkt update / factor",
+                             "kkt solve / solve", "IP it", "x LDL (CPU)"], rows))
     rows = []
     for v in sub["settings"]:
         if "error" in v:
@@ -81,16 +82,17 @@ def render_throughput(report) -> list[str]:
     rows = []
     if cl.get("available"):
         t = cl["per_tick"]
-        rows.append(["SIL deterministic nominal flight", f"{cl['value']:.1f}x real time",
-                     f"{cl['sim_s']:.1f} s in {cl['wall_s']:.2f} s; per control tick: guidance {fmt_time(t['guidance'])}, "
+        rows.append(["SIL deterministic nominal flight", f"{cl['realtime_factor_cpu']:.1f}x (CPU), {cl['value']:.1f}x (wall)",
+                     f"{cl['sim_s']:.1f} s in {cl['cpu_s']:.2f} CPU s, {cl['wall_s']:.2f} s wall; per control tick (wall): guidance {fmt_time(t['guidance'])}, "
                      f"control {fmt_time(t['control'])}, plant {fmt_time(t['plant'])}, other {fmt_time(t['other'])}; "
                      f"without guidance {cl['without_guidance']:.0f}x; {cl['ended_by']}"])
     elif cl:
         rows.append(["SIL deterministic nominal flight", "-", cl.get("reason", "")])
     if mc.get("available"):
-        rows.append(["Monte Carlo, 2 workers", f"{mc['value']:.1f} runs/min",
+        rows.append(["Monte Carlo, 2 workers", f"{mc['runs_per_min_cpu']:.1f}/min (CPU), {mc['value']:.1f}/min (wall)",
                      f"{mc['runs']} runs in {mc['wall_s']:.1f} s wall (start-up included); per run p50 "
-                     f"{fmt_time(mc['per_run_wall']['median'])}; {mc['touchdowns']} touchdowns"])
+                     f"{fmt_time(mc['per_run_cpu']['median'])} CPU, {fmt_time(mc['per_run_wall']['median'])} wall; "
+                     f"{mc['touchdowns']} touchdowns"])
     elif mc:
         rows.append(["Monte Carlo, 2 workers", "-", mc.get("reason", "")])
     return [render_table(["throughput", "value", "details"], rows, "\n11b. Closed-loop and Monte Carlo throughput "
@@ -98,13 +100,29 @@ def render_throughput(report) -> list[str]:
 
 
 def render_issue14(report) -> list[str]:
-    out = [render_table(["per solve (medians)", "SCvx it", "IP it", "Clarabel/IP it", "discretise share",
-                         "non-Clarabel share"], _per_ip(report),
-                        "\n7. Interior-point iterations and shares of a solve (same run)")]
+    out = [render_table(["per solve (medians)", "CPU", "wall", "SCvx it", "IP it", "Clarabel CPU/IP it",
+                         "discretise share", "non-Clarabel share"], _per_ip(report),
+                        "\n7. CPU time (what the targets judge: not inflated by the other processes), iterations and "
+                        "shares of a solve")]
     if report.get("subproblem"):
         out.extend(render_subproblem(report["subproblem"]))
     if report.get("loop_study"):
         out.extend(render_loop_study(report["loop_study"]))
+    emb = report.get("embersarc")
+    if emb:
+        if emb.get("available"):
+            r = emb["reference"]
+            rows = [["ours (SCvxGuidance)", emb["ours_iterations"], emb["ours_status"], fmt_num(emb["ours_tof"], ".4f"),
+                     fmt_time(emb["ours_cpu_s"]), "-", "-", "-", "1.00x"],
+                    ["EmbersArc-style (odeint + CVXPY rebuild + ECOS)", r["iterations"], r["status"],
+                     fmt_num(r["tof"], ".4f"), fmt_time(emb["reference_cpu_s"]), fmt_time(r["t_discretize_s"]),
+                     fmt_time(r["t_cvxpy_s"]), fmt_time(r["t_solver_s"]), fmt_ratio(emb["speedup"])]]
+            out.append(render_table(["non-dimensional problem", "it", "status", "t_f", "CPU (full solve)",
+                                     "odeint", "CVXPY", "ECOS", "x ours"], rows,
+                                    f"\n10b. Against an EmbersArc-style loop, non-dimensional problem K={emb['K']} "
+                                    f"({emb['note']})"))
+        else:
+            out.append(f"\n10b. EmbersArc-style reference: n/a ({emb['reason']})")
     if report.get("probes"):
         out.extend(render_throughput(report))
     return out

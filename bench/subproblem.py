@@ -191,19 +191,25 @@ def time_ldl(P: Conic, reps: int = 20) -> dict:
             t2 = time.perf_counter()
             fact.append(t1 - t0)
             sol.append(t2 - t1)
+        c0 = time.process_time()
+        for _ in range(reps):
+            s.update(K, upper=True)
+            s.solve(rhs)
+        cpu = (time.process_time() - c0) / reps
         L = s.factors()[0]
         return dict(method="qdldl (AMD)", factor_s=float(np.median(fact)), solve_s=float(np.median(sol)),
-                    total_s=float(np.median(np.add(fact, sol))), nnz_L=int(L.nnz))
+                    total_s=float(np.median(np.add(fact, sol))), cpu_s=cpu, nnz_L=int(L.nnz))
     from scipy.sparse.linalg import splu
     Kfull = (K + sp.triu(K, 1).T).tocsc()
     ts = []
+    c0 = time.process_time()
     for _ in range(reps):
         t0 = time.perf_counter()
         lu = splu(Kfull, permc_spec="COLAMD")
         lu.solve(rhs)
         ts.append(time.perf_counter() - t0)
     return dict(method="scipy splu (COLAMD, LU)", factor_s=float(np.median(ts)), solve_s=0.0,
-                total_s=float(np.median(ts)), nnz_L=int(lu.L.nnz))
+                total_s=float(np.median(ts)), cpu_s=(time.process_time() - c0) / reps, nnz_L=int(lu.L.nnz))
 
 
 # ============================================================================================ captures
@@ -430,24 +436,26 @@ def clarabel_timers(solver) -> dict:
 
 
 def timed_breakdown(P: Conic, settings, reps: int = 5) -> dict:
-    """Per interior-point iteration: Clarabel's total and its KKT update / KKT solve timers, each solve of a
-    re-used solver paired with a fresh LDL timing of the same KKT structure (interleaved, so a load change hits
-    both); medians, and the median of the paired ratios ``ip_over_ldl``."""
+    """Per interior-point iteration: Clarabel's total and its KKT update / KKT solve timers (wall), each solve
+    of a re-used solver paired with a fresh LDL timing of the same KKT structure; medians, and the median of the
+    paired ratios of CPU times ``ip_over_ldl`` (CPU: not inflated by the other processes of a shared machine)."""
     Pm = sp.csc_matrix((P.n, P.n))
     solver = clarabel.DefaultSolver(Pm, P.c, P.A, P.b, clarabel_cones(P.cones), settings)
     rows = []
     for _ in range(reps):
         ldl = time_ldl(P, reps=5)
         solver.update(q=P.c)
+        c0 = time.process_time()
         t0 = time.perf_counter()
         sol = solver.solve()
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - c0
         t = clarabel_timers(solver)
         it = max(int(sol.iterations), 1)
         ip = t.get("IP_iteration", np.nan) / it
         rows.append(dict(wall=wall / it, ip=ip, kkt_update=t.get("kkt_update", np.nan) / it,
                          kkt_solve=t.get("kkt_solve", np.nan) / it, iterations=it, ldl_s=ldl["total_s"],
-                         ip_over_ldl=ip / ldl["total_s"]))
+                         cpu_per_ip=cpu / it, ldl_cpu_s=ldl["cpu_s"], ip_over_ldl=(cpu / it) / ldl["cpu_s"]))
     return {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
 
 

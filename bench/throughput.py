@@ -49,9 +49,11 @@ def sil_realtime(flights: int = 2, t_max_s: float = 200.0) -> tuple[dict, object
         plant, r1 = _timed(Plant, "step")
         guid, r2 = _timed(GuidanceWorker, "request")     # every plan: the initial one, fall-backs, re-plans
         try:
+            c0 = time.process_time()
             t0 = time.perf_counter()
             res = run_sil(SilConfig(t_max_s=t_max_s, fsw=load_fsw().deterministic()))
             wall = time.perf_counter() - t0
+            cpu = time.process_time() - c0
         finally:
             r1()
             r2()
@@ -62,7 +64,8 @@ def sil_realtime(flights: int = 2, t_max_s: float = 200.0) -> tuple[dict, object
         sim_s = float(res.plant.t_s)
         ticks = max(int(st.get("ticks", 0)), 1)
         other = wall - g_wall - c_wall - plant["s"]
-        out.append(dict(flight=i + 1, sim_s=sim_s, wall_s=wall, realtime_factor=sim_s / wall,
+        out.append(dict(flight=i + 1, sim_s=sim_s, wall_s=wall, realtime_factor=sim_s / wall, cpu_s=cpu,
+                        realtime_factor_cpu=sim_s / cpu,
                         guidance_wall_s=g_wall, guidance_runs=guid["n"], control_wall_s=c_wall,
                         plant_wall_s=plant["s"], plant_steps=plant["n"], ticks=ticks, other_wall_s=other,
                         other_per_tick_s=other / ticks, without_guidance=sim_s / max(wall - g_wall, 1e-9),
@@ -70,7 +73,7 @@ def sil_realtime(flights: int = 2, t_max_s: float = 200.0) -> tuple[dict, object
                         landed=res.summary.get("ended_by") == "touchdown"))
     last = out[-1]
     return dict(value=last["realtime_factor"], unit="sim s / wall s", flights=out, **{k: last[k] for k in (
-        "sim_s", "wall_s", "guidance_wall_s", "guidance_runs", "control_wall_s", "plant_wall_s", "other_wall_s",
+        "sim_s", "wall_s", "cpu_s", "realtime_factor_cpu", "guidance_wall_s", "guidance_runs", "control_wall_s", "plant_wall_s", "other_wall_s",
         "other_per_tick_s", "without_guidance", "ended_by", "case", "ticks")}), res
 
 
@@ -81,12 +84,16 @@ def montecarlo_rate(runs: int = 4, workers: int = 2, seed: int = 1) -> dict:
     res = run_campaign(spec, None, workers=workers, progress=None, plots=False)
     wall = time.perf_counter() - t0
     rows = res.rows
-    per_run = [r.get("wall_s") or r.get("run_wall_s") for r in rows]
+    per_run = summarize([r.get("wall_s") for r in rows])
+    per_cpu = summarize([r.get("cpu_s") for r in rows])
     ok = sum(1 for r in rows if r.get("event") == "touchdown")
     return dict(value=60.0 * len(rows) / wall, unit="runs / min", runs=len(rows), workers=workers, wall_s=wall,
-                per_run_wall=summarize([x for x in per_run if x is not None]), touchdowns=ok,
+                per_run_wall=per_run, per_run_cpu=per_cpu,
+                runs_per_min_cpu=60.0 * workers / per_cpu["median"] if per_cpu["n"] else float("nan"),
+                touchdowns=ok,
                 criteria_met=res.summary.get("criteria_met"), executor=res.summary.get("executor"),
-                note="wall clock of run_campaign, worker start-up included")
+                note="value: wall clock of run_campaign, worker start-up included; runs_per_min_cpu: 2 workers x "
+                     "60 s / the median CPU time of a run (the rate with both cores to ourselves)")
 
 
 def per_tick_split(sil: dict) -> dict:

@@ -7,6 +7,7 @@ the baseline as ``g.subsolver``.
 from __future__ import annotations
 
 import gc
+import time
 import warnings
 
 import numpy as np
@@ -91,13 +92,16 @@ def bench_baselines(case: str, which=ALL, reps: int = 2, K: int | None = None, f
         entry["setup_s"] = {mode: b.warm_up(run.iterations[0].snapshot, run.iterations[0].tol)
                             for mode, (run, _, _) in runs.items()}
         for mode, (run, _, _) in runs.items():
-            reps_out = []
+            reps_out, cpu = [], []
             for i in range(reps):
                 gc.collect()
+                c0 = time.process_time()
                 reps_out.append(replay(run, b))
+                cpu.append(time.process_time() - c0)
                 say(f"baselines {case} {mode} {b.name}: replay {i + 1}/{reps}  "
                     f"{sum(r.t_iteration for r in reps_out[-1]):.2f} s for {len(reps_out[-1])} it")
             entry[mode] = replay_summary(reps_out)
+            entry[mode]["replay_cpu"] = summarize(cpu)      # CPU time of the baseline calls of one replay
         if free_running:
             fr = free_run(g, b, x0, q0_fixed)
             r = fr.result

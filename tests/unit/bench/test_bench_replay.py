@@ -148,13 +148,17 @@ def test_the_cvxpy_statement_never_reads_our_assembled_problem():
 
 
 def test_no_copy_of_the_scvx_loop_in_bench():
-    """The loop lives in gnc only: bench imports none of its building blocks and defines no replacement."""
+    """The loop lives in gnc only: bench imports none of its building blocks and defines no replacement.
+
+    One exception by design: ``embersarc.py`` is the reference of a *foreign* loop (EmbersArc's, CVXPY + ECOS,
+    odeint discretisation) -- it shares only gnc's problem definition and cold guess (the same start)."""
     loop_parts = {"discretize", "Workspace", "cold_guess", "stc_linearisation", "objective", "objective_model",
                   "trajectory_cost", "usage", "usage_weight"}
     for path in BASELINES.glob("*.py"):
         tree = ast.parse(path.read_text())
         imported = {a.name for n in ast.walk(tree)
                     if isinstance(n, ast.ImportFrom) and (n.module or "").startswith("gnc") for a in n.names}
-        assert not imported & loop_parts, (path.name, imported & loop_parts)
+        allowed = {"cold_guess"} if path.name == "embersarc.py" else set()
+        assert not imported & (loop_parts - allowed), (path.name, imported & loop_parts)
         defined = {n.name for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.ClassDef))}
         assert not defined & {"run_scvx", "_Merit", "compare_with_gnc", "loop_tolerance"}, path.name

@@ -74,7 +74,7 @@ def _fake_case(case, cold_med, warm_med, it, clar_frac=0.9, ip=100, warm_converg
     def mode(m, n_it, converged=True):
         return dict(latency=lat(m), n=5, statuses={"converged": 5} if converged else {"max-iterations": 5},
                     iterations=med(n_it), clarabel=med(clar_frac * m), solver_iterations=med(ip),
-                    discretize=med(0.03 * m))
+                    discretize=med(0.03 * m), cpu=med(m))
     return dict(case=case, K=30, cold=mode(cold_med, it), warm=mode(warm_med, 3, warm_converged))
 
 
@@ -88,12 +88,12 @@ def test_issue14_targets_from_a_synthetic_report():
             "cvxpy-param+clarabel": dict(cold=dict(full_solve=dict(median=2.0), iterations=8))})],
         subproblem=dict(breakdown=dict(ip=2e-3, ip_over_ldl=2.0), ldl=dict(total_s=1e-3, method="qdldl")))
     t = {x.name: x for x in targets(report)}
-    assert t["SCVxTime1 K=30 cold, median"].verdict == "met"          # 0.25x <= 0.30x
-    assert t["SCVxTime1 K=30 warm, median"].verdict == "NOT met"      # 0.5x > 0.17x
-    assert t["LosslessTime2 K=30 cold, median"].verdict == "met"
+    assert t["SCVxTime1 K=30 cold, median CPU time"].verdict == "met"          # 0.25x <= 0.30x
+    assert t["SCVxTime1 K=30 warm, median CPU time"].verdict == "NOT met"      # 0.5x > 0.17x
+    assert t["LosslessTime2 K=30 cold, median CPU time"].verdict == "met"
     # fast but not converging is no answer
-    assert t["LosslessTime2 K=30 warm, median"].verdict == "NOT met"
-    assert "NOT all converged" in t["LosslessTime2 K=30 warm, median"].note
+    assert t["LosslessTime2 K=30 warm, median CPU time"].verdict == "NOT met"
+    assert "NOT all converged" in t["LosslessTime2 K=30 warm, median CPU time"].note
     sp = t["speed-up vs CVXPY + Clarabel, full cold solve (SCVxTime1)"]
     assert sp.measured == pytest.approx(2.0 * 4 / 8 / (0.25 * B["scvx_time1_cold_s"]))   # scaled to our 4 its
     assert "scaled" in sp.note
@@ -108,7 +108,7 @@ def test_machine_factor_scales_absolute_limits_only():
                 subproblem=dict(breakdown=dict(ip=2e-3, ip_over_ldl=2.0), ldl=dict(total_s=1e-3, method="qdldl")))
     t1 = {x.name: x for x in targets(dict(base, calibration=dict(median_s=B["calibration_s"])))}
     t2 = {x.name: x for x in targets(dict(base, calibration=dict(median_s=2 * B["calibration_s"])))}
-    name = "SCVxTime1 K=30 cold, median"
+    name = "SCVxTime1 K=30 cold, median CPU time"
     assert t2[name].limit == pytest.approx(2 * t1[name].limit)        # a 2x slower machine: 2x the time
     r = "Clarabel per IP iteration / one LDL factorisation + solve"
     assert t2[r].limit == t1[r].limit                                 # same-run ratios are not scaled
