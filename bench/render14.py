@@ -48,7 +48,7 @@ def render_subproblem(sub: dict) -> list[str]:
         rows.append([v["name"], fmt_time(v["wall_s"]), v["iterations"], fmt_time(v["per_ip_iteration_s"]),
                      fmt_num(v["obj_rel_err_max"], ".1e"), fmt_num(v["residual_max"], ".1e"),
                      ", ".join(f"{s} {n}" for s, n in v["statuses"].items())])
-    out.append(render_table(["Clarabel settings", "time", "IP it", "per IP it", "obj err", "residual", "statuses"],
+    out.append(render_table(["Clarabel settings", "CPU", "IP it", "per IP it", "obj err", "residual", "statuses"],
                             rows, f"\n9. Clarabel settings on {sub['subproblems']} subproblems of the cold solve "
                                   f"(tolerances {', '.join(f'{t:g}' for t in sub['tolerances'])}); obj err = relative "
                                   "objective error against a 1e-10 solve,\n   residual = largest cone violation of "
@@ -58,7 +58,7 @@ def render_subproblem(sub: dict) -> list[str]:
         rows.append([r["name"], fmt_time(r["wall_s"]), r["ip_iterations"], fmt_time(r["per_ip_iteration_s"]),
                      f"{r['kkt']['n']}/{r['kkt']['m']}", r["kkt"]["kkt_dim"], r["kkt"]["kkt_nnz_upper"],
                      fmt_time(r["ldl"]["total_s"]), fmt_num(r["obj_rel_diff_max"], ".1e"), r["note"]])
-    out.append(render_table(["reformulation", "time", "IP it", "per IP it", "n/m", "KKT dim", "KKT nnz", "LDL",
+    out.append(render_table(["reformulation", "CPU", "IP it", "per IP it", "n/m", "KKT dim", "KKT nnz", "LDL",
                              "obj diff", "what"], rows,
                             "\n10. Reformulations of the same subproblems (prototypes in bench/subproblem.py), "
                             "Clarabel with gnc's settings; obj diff = relative to ours"))
@@ -85,7 +85,10 @@ def render_throughput(report) -> list[str]:
         rows.append(["SIL deterministic nominal flight", f"{cl['realtime_factor_cpu']:.1f}x (CPU), {cl['value']:.1f}x (wall)",
                      f"{cl['sim_s']:.1f} s in {cl['cpu_s']:.2f} CPU s, {cl['wall_s']:.2f} s wall; per control tick (wall): guidance {fmt_time(t['guidance'])}, "
                      f"control {fmt_time(t['control'])}, plant {fmt_time(t['plant'])}, other {fmt_time(t['other'])}; "
-                     f"without guidance {cl['without_guidance']:.0f}x; {cl['ended_by']}"])
+                     f"without guidance {cl['without_guidance']:.0f}x; CPU: guidance {cl['guidance_cpu_s']:.2f} s, "
+                     f"plant {fmt_time(cl['plant_cpu_s'] / max(cl['ticks'], 1))}/tick, FSW + SIL loop "
+                     f"{fmt_time(cl['rest_cpu_per_tick_s'])}/tick, without guidance {cl['without_guidance_cpu']:.0f}x; "
+                     f"{cl['ended_by']}"])
     elif cl:
         rows.append(["SIL deterministic nominal flight", "-", cl.get("reason", "")])
     if mc.get("available"):

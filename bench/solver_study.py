@@ -1,4 +1,4 @@
-"""Solver settings and tolerances judged on gnc's whole SCvx loop: time, SCvx and interior-point iterations,
+"""Solver settings and tolerances judged on gnc's whole SCvx loop: CPU time, SCvx and interior-point iterations,
 and where the loop ends (status, time of flight, final mass) against the loop with gnc's own settings.
 
 A single subproblem (``bench.subproblem.settings_study``) says what a setting does to one solve; this says
@@ -26,6 +26,9 @@ LOOP_VARIANTS = (
     ("equilibration off", dict(equilibrate_enable=False), {}),
     ("tight everywhere (coarse tol = fine tol)", {}, "tight"),
     ("coarse tol 1e-3", {}, dict(solver_tol_coarse=1e-3)),
+    ("IR at most 1 step, reltol 1e-10, abstol 1e-10",
+     dict(iterative_refinement_max_iter=1, iterative_refinement_reltol=1e-10, iterative_refinement_abstol=1e-10), {}),
+    ("IR reltol 1e-9 / abstol 1e-10", dict(iterative_refinement_reltol=1e-9, iterative_refinement_abstol=1e-10), {}),
 )
 QUICK_VARIANTS = ("gnc settings", "iterative refinement off", "IR at most 2 steps",
                   "tight everywhere (coarse tol = fine tol)")
@@ -49,14 +52,15 @@ def _guidance(case: str, K, clarabel_kw: dict, settings_kw):
 
 def _one(g, x0, q0, ref=None) -> dict:
     gc.collect()
-    t0 = time.perf_counter()
+    c0 = time.process_time()
     r = g.solve(x0, q0, reference=ref)
-    wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     h = r.history
     ip = sum(x.solver_iterations for x in h)
-    return dict(wall=wall, iterations=r.iterations, ip_iterations=ip, status=r.status, sigma_s=float(r.sigma_s),
+    clar_share = sum(x.t_solve_s for x in h) / max(r.timing_s["total"], 1e-12)
+    return dict(wall=cpu, iterations=r.iterations, ip_iterations=ip, status=r.status, sigma_s=float(r.sigma_s),
                 final_mass_kg=float(r.final_mass_kg), solve_s=float(sum(x.t_solve_s for x in h)),
-                per_ip_iteration_s=float(sum(x.t_solve_s for x in h)) / max(ip, 1),
+                per_ip_iteration_s=cpu * clar_share / max(ip, 1),
                 solver_statuses=sorted({x.solver_status for x in h}))
 
 
@@ -117,7 +121,7 @@ def render_rows(study: dict) -> list[list]:
     return rows
 
 
-RENDER_HEADERS = ["loop variant", "median", "speed-up", "SCvx it", "IP it", "per IP it", "status", "dToF [s]",
+RENDER_HEADERS = ["loop variant", "CPU median", "speed-up", "SCvx it", "IP it", "per IP it", "status", "dToF [s]",
                   "dm_f [kg]", "Clarabel statuses"]
 
 

@@ -86,6 +86,7 @@ class Solved:
     setup_s: float
     x: np.ndarray = field(repr=False)
     obj: float
+    cpu_s: float = float("nan")   # its process CPU time
 
 
 def solve(P: Conic, settings, reps: int = 1) -> Solved:
@@ -94,15 +95,17 @@ def solve(P: Conic, settings, reps: int = 1) -> Solved:
     t0 = time.perf_counter()
     solver = clarabel.DefaultSolver(Pm, P.c, P.A, P.b, clarabel_cones(P.cones), settings)
     setup = time.perf_counter() - t0
-    walls, sol = [], None
+    walls, cpus, sol = [], [], None
     for _ in range(reps):
         if sol is not None:
             solver.update(q=P.c, A=P.A.data, b=P.b)
+        c0 = time.process_time()
         t0 = time.perf_counter()
         sol = solver.solve()
         walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
     return Solved(str(sol.status), int(sol.iterations), float(np.median(walls)), setup, np.asarray(sol.x),
-                  float(sol.obj_val))
+                  float(sol.obj_val), float(np.median(cpus)))
 
 
 def cone_residual(P: Conic, x: np.ndarray) -> float:
@@ -243,6 +246,8 @@ SETTINGS_VARIANTS = (
     ("dynamic regularisation off", dict(dynamic_regularization_enable=False)),
     ("equilibration off", dict(equilibrate_enable=False)),
     ("equilibration 3 passes", dict(equilibrate_max_iter=3)),
+    ("IR at most 1 step, reltol 1e-10", dict(iterative_refinement_max_iter=1, iterative_refinement_reltol=1e-10)),
+    ("IR reltol 1e-9 / abstol 1e-10", dict(iterative_refinement_reltol=1e-9, iterative_refinement_abstol=1e-10)),
     ("direct_solve_method faer, 1 thread", dict(direct_solve_method="faer", max_threads=1)),
     ("direct_solve_method faer, 2 threads", dict(direct_solve_method="faer", max_threads=2)),
 )
@@ -262,8 +267,8 @@ def settings_study(problems: list, reps: int = 3, variants=SETTINGS_VARIANTS) ->
                 rows = None
                 out.append(dict(name=name, error=f"{type(exc).__name__}: {exc}"))
                 break
-            rows.append(dict(tol=tol, status=r.status, iterations=r.iterations, wall_s=r.wall_s,
-                             per_ip_iteration_s=r.wall_s / max(r.iterations, 1),
+            rows.append(dict(tol=tol, status=r.status, iterations=r.iterations, wall_s=r.cpu_s,
+                             per_ip_iteration_s=r.cpu_s / max(r.iterations, 1),
                              obj_rel_err=abs(r.obj - ref.obj) / max(1.0, abs(ref.obj)),
                              residual=cone_residual(P, r.x)))
         if rows is not None:
@@ -490,7 +495,7 @@ def reformulation_study(problems: list, layout, reps: int = 2) -> list[dict]:
             tot, n, ob = 0.0, 0, []
             for tol, P in ps:
                 r = solve(P, base_settings(tol))
-                tot += r.wall_s
+                tot += r.cpu_s
                 n += r.iterations
                 ob.append(r.obj + P.extra.get("const", 0.0))
             walls[name].append(tot)

@@ -20,15 +20,17 @@ from bench.stats import summarize
 def _timed(cls, name: str):
     """Wrap the method ``cls.name`` to accumulate its wall time; returns the accumulator and the restore
     callable (bench-side instrumentation: the product code is not touched)."""
-    acc = {"s": 0.0, "n": 0}
+    acc = {"s": 0.0, "cpu": 0.0, "n": 0}
     orig = getattr(cls, name)
 
     def timed(self, *a, **kw):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         try:
             return orig(self, *a, **kw)
         finally:
             acc["s"] += time.perf_counter() - t0
+            acc["cpu"] += time.process_time() - c0
             acc["n"] += 1
 
     setattr(cls, name, timed)
@@ -69,12 +71,16 @@ def sil_realtime(flights: int = 2, t_max_s: float = 200.0) -> tuple[dict, object
                         guidance_wall_s=g_wall, guidance_runs=guid["n"], control_wall_s=c_wall,
                         plant_wall_s=plant["s"], plant_steps=plant["n"], ticks=ticks, other_wall_s=other,
                         other_per_tick_s=other / ticks, without_guidance=sim_s / max(wall - g_wall, 1e-9),
+                        guidance_cpu_s=guid["cpu"], plant_cpu_s=plant["cpu"],
+                        rest_cpu_per_tick_s=(cpu - guid["cpu"] - plant["cpu"]) / ticks,
+                        without_guidance_cpu=sim_s / max(cpu - guid["cpu"], 1e-9),
                         ended_by=res.summary.get("ended_by"), case=res.summary.get("case"),
                         landed=res.summary.get("ended_by") == "touchdown"))
     last = out[-1]
     return dict(value=last["realtime_factor"], unit="sim s / wall s", flights=out, **{k: last[k] for k in (
         "sim_s", "wall_s", "cpu_s", "realtime_factor_cpu", "guidance_wall_s", "guidance_runs", "control_wall_s", "plant_wall_s", "other_wall_s",
-        "other_per_tick_s", "without_guidance", "ended_by", "case", "ticks")}), res
+        "other_per_tick_s", "without_guidance", "ended_by", "case", "ticks", "guidance_cpu_s", "plant_cpu_s",
+        "rest_cpu_per_tick_s", "without_guidance_cpu")}), res
 
 
 def montecarlo_rate(runs: int = 4, workers: int = 2, seed: int = 1) -> dict:
