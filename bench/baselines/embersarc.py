@@ -11,9 +11,9 @@ again every iteration -- solved by ECOS, and a fixed-weight loop
          | sum_k |x_k - x_bar_k|^2 + |u_k - u_bar_k|^2 |_1 <= delta,  |sigma - sigma_bar| <= s_sigma
 
 with ``w_delta`` multiplied by 1.5 every iteration, stopped when ``delta < 1e-3``, ``s_sigma < 1e-3`` and
-``|nu|_1 < 1e-7`` (EmbersArc's settings, SCVX-NOTES.md).  Here it runs on gnc's problem definition (the
-on-board model of :mod:`gnc.models.dynamics`, called from Python in the odeint right-hand side, and gnc's
-scaling), from gnc's own cold guess -- so against ``SCvxGuidance`` on the same problem the comparison is the loop
+``|nu|_1 < 1e-7`` (EmbersArc's settings, SCVX-NOTES.md), in the problem's own units (no scaling: meant for the
+non-dimensional problem).  Here it runs on gnc's problem definition (the on-board model of
+:mod:`gnc.models.dynamics`, called from Python in the odeint right-hand side), from gnc's own cold guess -- so against ``SCvxGuidance`` on the same problem the comparison is the loop
 machinery: discretisation, problem construction, solver.  It is a reference, not a product: nothing imports it
 but the bench.
 """
@@ -98,11 +98,11 @@ def discretize_odeint(pr, X, U, sigma, cax):
 
 
 def build(pr, Xb, Ub, sb, model, x0, xf, q0_fixed, w_delta):
-    """The subproblem of one iteration in scaled variables, a new CVXPY problem of numpy constants."""
+    """The subproblem of one iteration in the problem's own units (EmbersArc scales nothing: its problem is
+    non-dimensional), a new CVXPY problem of numpy constants."""
     K = pr.K
-    sc = pr.scaling
-    dx = np.asarray(sc.x)
-    du, ds = sc.u, sc.sigma
+    dx = np.ones(NX)
+    du, ds = 1.0, 1.0
     veh, scen = pr.vehicle, pr.scenario
     eng = veh.engine
     Ad, Bm, Bp, S, z = model
@@ -130,7 +130,7 @@ def build(pr, Xb, Ub, sb, model, x0, xf, q0_fixed, w_delta):
                  cp.norm(U[k]) <= eng.thrust_max_n / du, Tb[k] @ U[k] >= eng.thrust_min_n / du]
     dxs = cp.sum(cp.square(X - Xh), axis=1) + cp.sum(cp.square(U - Uh), axis=1)
     cons += [cp.norm(dxs, 1) <= delta, cp.abs(sig - sh) <= s_sig,
-             sig >= pr.settings.sigma_min_s / ds, sig <= pr.settings.sigma_max_s / ds]
+             sig >= 0.1 * pr.scenario.tof_guess_s / ds]          # EmbersArc: sigma >= 0.1 (guess 1)
     obj = cp.Minimize(W_SIGMA * sig + W_NU * cp.sum(cp.abs(nu)) + w_delta * delta + W_DELTA_SIGMA * s_sig)
     return cp.Problem(obj, cons), (X, U, sig, delta, s_sig, nu)
 
@@ -144,7 +144,6 @@ def solve(pr, max_iterations: int = 30, progress=None) -> EmbersArcResult:
     Xb, Ub, sb = cold_guess(x0, xf, pr.K, pr.scenario.tof_guess_s, pr.env.g0_m_s2, pr.vehicle.mass.dry_mass_kg,
                             q0_fixed, pr.vehicle.engine.thrust_max_n)
     cax = np.full(pr.K, pr.vehicle.aero.c_ax)
-    dx = np.asarray(pr.scaling.x)
     w_delta = W_DELTA
     t_disc = t_cvx = t_sol = 0.0
     hist = []
@@ -164,7 +163,7 @@ def solve(pr, max_iterations: int = 30, progress=None) -> EmbersArcResult:
         if X.value is None:
             status = f"solver-failed ({prob.status})"
             break
-        Xb, Ub, sb = X.value * dx, U.value * pr.scaling.u, float(sig.value) * pr.scaling.sigma
+        Xb, Ub, sb = X.value, U.value, float(sig.value)
         nu1 = float(np.sum(np.abs(nu.value)))
         hist.append(dict(it=it, sigma_s=sb, delta=float(delta.value), s_sigma=float(s_sig.value), nu=nu1,
                          t_discretize=t1 - t0, t_cvxpy_solve=t2 - t1, status=prob.status))
