@@ -15,6 +15,7 @@ from gnc.lazy_exports import lazy_exports
 
 _EXPORTS = {
     "SilConfig": "sil", "SilResult": "sil", "Fault": "sil", "run_sil": "sil", "load_sil_scenario": "sil",
+    "initial_truth": "scenario", "first_sensor": "scenario", "plant_config": "scenario",
     "Plant": "plant", "PlantConfig": "plant", "InitialState": "plant", "load_plant_config": "plant",
     "TELEMETRY_COLUMNS": "ground_sim.plant.plant",
     "FlightRecord": "ground_sim.plots.flight", "record_from_sil": "ground_sim.plots.flight",
@@ -29,6 +30,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ground_sim.plant import InitialState, Plant, PlantConfig, load_plant_config
     from ground_sim.plant.plant import TELEMETRY_COLUMNS
     from ground_sim.plots.flight import FlightRecord, plot_flight, record_from_sil
+    from ground_sim.scenario import first_sensor, initial_truth, plant_config
     from ground_sim.report import write_sim_report
     from ground_sim.sil import Fault, SilConfig, SilResult, load_sil_scenario, run_sil
 

@@ -20,7 +20,7 @@ import argparse
 from flight_sw.hil.runtime import DEFAULT_PORTS, LOOPBACK, parse_addr
 from ground_sim.commands.solve import case_name
 from ground_sim.errors import nonneg_int, positive_float
-from ground_sim.hil.ground import DEFAULT_HTTP_PORT as GROUND_HTTP_PORT
+from ground_sim.commands.hil_ground import GROUND_HTTP
 
 
 def _addr(default_port):
@@ -128,8 +128,8 @@ def register(subparsers) -> None:
     p.add_argument("--ground", action="store_true",
                    help="start the ground station (rlv hil ground) alongside: live page, telemetry recorded, "
                         "ground commands")
-    p.add_argument("--ground-http", default=f"{LOOPBACK}:{GROUND_HTTP_PORT}", metavar="HOST:PORT",
-                   help=f"with --ground: address of the live page (default {LOOPBACK}:{GROUND_HTTP_PORT}; port 0: any)")
+    p.add_argument("--ground-http", default=GROUND_HTTP, metavar="HOST:PORT",
+                   help=f"with --ground: address of the live page (default {GROUND_HTTP}; port 0: any)")
     _common(p, ready=False)
     p.set_defaults(func=run_run)
 
@@ -147,24 +147,8 @@ def register(subparsers) -> None:
     _common(p, ready=False)
     p.set_defaults(func=run_soak)
 
-    p = sub.add_parser("ground", help="ground station: receive the FSW node's telemetry, record it, serve a live "
-                                      "page on 127.0.0.1, send ground commands")
-    p.add_argument("--bind", default=_addr(DEFAULT_PORTS["ground"]),
-                   help="UDP address the FSW node sends telemetry to (its --ground) HOST:PORT")
-    p.add_argument("--fsw", default=_addr(DEFAULT_PORTS["fsw"]), help="FSW node HOST:PORT (where commands go)")
-    p.add_argument("--http", default=f"{LOOPBACK}:{GROUND_HTTP_PORT}",
-                   help=f"address of the live page HOST:PORT (default {LOOPBACK}:{GROUND_HTTP_PORT}; port 0: any)")
-    p.add_argument("--timeout", type=float, default=None, help="wall s, whole run (default: until Ctrl-C)")
-    p.add_argument("--idle-timeout", type=float, default=None,
-                   help="wall s without telemetry (after the first packet) that ends the run")
-    _common(p)
-    p.set_defaults(func=run_ground_cmd)
-
-    p = sub.add_parser("xtce", help="write the packet table as XTCE (the XML that Yamcs and other mission-control "
-                                    "tools read)")
-    p.add_argument("--out", default=None, metavar="FILE",
-                   help="XTCE file to write (default: flight_sw/hil/PACKETS.xtce.xml, next to PACKETS.md)")
-    p.set_defaults(func=run_xtce)
+    from ground_sim.commands.hil_ground import register as register_ground
+    register_ground(sub, _common)     # rlv hil ground, rlv hil xtce
 
 
 def _choices(args):
@@ -365,40 +349,10 @@ def run_run(args) -> int:
     if "out_dir" in r:
         from ground_sim.commands.sim import LANDING_GOAL
         from ground_sim.report import write_hil_report
-        write_hil_report(r["out_dir"], r, LANDING_GOAL)
+        write_hil_report(r["out_dir"], r, LANDING_GOAL, manifest=getattr(args, "manifest", None))
         lines.append(f"  wrote {r['out_dir']}/hil_report.json, report.html, plots and the node logs")
     return _finish(args, r, lines)
 
-
-
-# ---------------------------------------------------------------------------------------------- ground
-def run_ground_cmd(args) -> int:
-    import sys
-    from ground_sim.hil.ground import GroundConfig, run_ground
-    cfg = GroundConfig(bind=parse_addr(args.bind, "--bind"), fsw=parse_addr(args.fsw, "--fsw"),
-                       http=parse_addr(args.http, "--http"), timeout_s=args.timeout, idle_timeout_s=args.idle_timeout)
-
-    def ready(url):
-        print(f"hil ground: live page {url}  (telemetry on udp {args.bind}, commands to {args.fsw}; Ctrl-C ends)",
-              file=sys.stderr, flush=True)
-    s = run_ground(cfg, out_dir=args.out, ready_file=args.ready_file, on_ready=ready)
-    lk = s["link"]
-    human = "\n".join([
-        f"hil ground: {s['stop_reason']} after {s['wall_time_s']:.1f} s; {s['telemetry_received']} telemetry packets, "
-        f"rejected {lk['rejected_total']}, lost {lk['lost']}",
-        f"  commands: {s['commands_sent']} sent, {s['commands_acknowledged']} acknowledged, "
-        f"{s['commands_accepted']} accepted",
-    ] + ([f"  wrote {args.out}/ground_telemetry.jsonl, ground_commands.jsonl, ground_summary.json"] if args.out else []))
-    _emit(args, s, human)
-    return 0
-
-
-# ---------------------------------------------------------------------------------------------- xtce
-def run_xtce(args) -> int:
-    from flight_sw.hil.xtce import XTCE_FILE, write_xtce
-    path = write_xtce(args.out or XTCE_FILE)
-    print(f"wrote {path}")
-    return 0
 
 
 # ---------------------------------------------------------------------------------------------- soak

@@ -99,7 +99,7 @@ def write_artefacts(out: Path, result, manifest: dict | None = None) -> None:
     from ground_sim.plots.flight import plot_flight
     plot_flight(out, result)
     from ground_sim.report import write_sim_report
-    write_sim_report(out, jsonable(result.summary), LANDING_GOAL)
+    write_sim_report(out, jsonable(result.summary), LANDING_GOAL, manifest=manifest)
 
 
 def human_summary(s: dict) -> str:
@@ -135,7 +135,7 @@ def run(args) -> int:
     result = _refly(campaign_run) if cfg is None else run_sil(cfg)
     s = result.summary
     if args.out:
-        write_artefacts(args.out, result)
+        write_artefacts(args.out, result, manifest=getattr(args, "manifest", None))
     human = human_summary(s) + (f"\n  artefacts in {args.out}" if args.out else "")
     emit(args, jsonable(s), human)
     return 0 if landed(s) else 1

@@ -56,13 +56,14 @@ def test_py_typed_is_shipped():
 
 
 def _entry_points():
+    from flight_sw.assembly import build_flight_software
     from flight_sw.fsw import FlightSoftware
     from gnc.guidance import GuidanceProblem, SCvxGuidance, replan, solve_case, warm_start
     from ground_sim.plots.flight import plot_flight
     from ground_sim.report import write_campaign_report, write_hil_report, write_sim_report
     from ground_sim.sil import run_sil
     return [solve_case, replan, SCvxGuidance.solve, GuidanceProblem.from_files, warm_start, run_sil,
-            FlightSoftware.step, plot_flight, write_sim_report, write_hil_report, write_campaign_report]
+            FlightSoftware.step, build_flight_software, plot_flight, write_sim_report, write_hil_report, write_campaign_report]
 
 
 def test_entry_points_have_numpydoc_sections():
