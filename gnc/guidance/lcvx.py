@@ -103,9 +103,10 @@ def problem_from_guidance(problem, x0=None, K: int | None = None, aoa: bool = Fa
     x0 : ndarray (14,), optional
         6-DoF state (default the scenario's initial state).  K : nodes (default the problem's).
     aoa : bool
-        Impose the scenario's angle-of-attack limit as a thrust cone about -v_ref where Q_ref > Q_max.  Off by
-        default: its trigger set moves with the reference and the fixed point does not settle (Table 2:
-        13 -> 20 -> 25 triggered nodes, then infeasible; measured in the commit that added it).
+        Impose the scenario's angle-of-attack limit (Eq. 10) as a cone of half-angle alpha_max about -v_ref on
+        the thrust where the reference's Q exceeds Q_max (x_B along the thrust in the 6-DoF guess).  The
+        planner then starts from the plan without it and keeps a node's trigger once set (the trigger set
+        otherwise cycled 13 -> 20 -> 25 nodes into infeasibility on Table 2; test_lcvx_aoa).
 
     Returns
     -------
@@ -169,12 +170,12 @@ def solve_lcvx(prob: LcvxProblem, objective: str = "fuel", K: int | None = None,
     if why:
         return _empty_solution("invalid-input", why, objective, None if not isinstance(prob, LcvxProblem) else prob)
     pl = Planner(prob)
-    ref = evaluate_reference(prob, *straight_line_reference(prob)).evaluated_only()
-    reachable, free, d_max, message, t_start = None, False, 0.0, "", None
+    ref, t_first, _n = _starting_reference(pl, prob, objective, tol_w)
+    reachable, free, d_max, message, t_start = None, False, 0.0, "", t_first
     if objective == "landing-error":
         # Blackmore's first problem lands on the target whenever it is reachable, and its second is then the
         # minimum-fuel problem to it: try that first, it decides the common case in one search
-        sol = _fuel_plan(pl, prob, ref, False, 0.0, None, tol_w, objective, "", True, t0)
+        sol = _fuel_plan(pl, prob, ref, False, 0.0, t_first, tol_w, objective, "", True, t0)
         if sol.converged:
             return sol
         d_tol = max(1e-6 * pl.socp[True].sc.L, 0.05)       # the target itself counts as reached (m)
@@ -210,6 +211,21 @@ def _fuel_plan(pl, prob, ref, free, d_max, t_start, tol_w, objective, message, r
         status = "unsettled"
         message = (message + "; " if message else "") + f"drag fixed point not settled ({change:.2g} m/s^2)"
     return _package(pl, prob, objective, res, free, status, message or "ok", reachable, change, t0)
+
+
+def _starting_reference(pl: Planner, prob: LcvxProblem, objective, tol_w):
+    """``(reference, t_f to start at, solves spent)``: drag evaluated on the straight line; with the
+    angle-of-attack cone, the plan without it (the straight line's constant velocity direction is no place to
+    centre a 15-degree cone: the first SOCPs are infeasible at every t_f, test_lcvx_aoa)."""
+    ref = evaluate_reference(prob, *straight_line_reference(prob)).evaluated_only()
+    if not prob.aoa_enabled:
+        return ref, None, 0
+    free = prob.with_(q_max_pa=0.0)
+    base = solve_lcvx(free, objective, tol_w=tol_w)
+    pl.times.extend(base.socp_times_s)
+    if base.r_I.size == 0:
+        return ref, None, base.n_solves
+    return pl.evaluate(base.r_I, base.v_I, base.m), base.t_f, base.n_solves
 
 
 def solve_at_tf(prob: LcvxProblem, t_f: float, objective: str = "fuel", tol_w: float = 1e-2,
@@ -281,16 +297,24 @@ def _attitudes(d: np.ndarray, q_final: np.ndarray) -> np.ndarray:
 
 
 def lcvx_reference(problem, x0=None, q0_fixed: bool | None = None, solution: LcvxSolution | None = None,
-                   objective: str = "fuel"):
+                   objective: str = "fuel", aoa: bool | None = None):
     """:func:`initial_guess_6dof` plus the LCvx solution it came from: ``(X, U, sigma, solution)``, or
-    ``(None, None, None, solution)`` when the planner found no plan (``solution.status`` says why)."""
+    ``(None, None, None, solution)`` when the planner found no plan (``solution.status`` says why).
+
+    ``aoa`` (default: the problem's ``stc_enable``): plan with the scenario's angle-of-attack cone, falling back
+    to the plan without it when that does not converge."""
     from gnc.frames import dcm_IB
     from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX
     if x0 is None:
         x0, fixed = problem.initial_state()
         q0_fixed = fixed if q0_fixed is None else q0_fixed
     x0 = np.asarray(x0, dtype=float)
-    sol = solution or solve_lcvx(problem_from_guidance(problem, x0, K=problem.K), objective)
+    sol = solution
+    if sol is None:
+        use_aoa = problem.settings.stc_enable if aoa is None else bool(aoa)
+        sol = solve_lcvx(problem_from_guidance(problem, x0, K=problem.K, aoa=use_aoa), objective)
+        if use_aoa and not sol.converged:
+            sol = solve_lcvx(problem_from_guidance(problem, x0, K=problem.K, aoa=False), objective)
     if not sol.converged or sol.t.size != problem.K:
         return None, None, None, sol
     K = problem.K

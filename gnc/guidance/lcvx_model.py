@@ -153,8 +153,10 @@ def drag_acceleration(prob: LcvxProblem, r: np.ndarray, v: np.ndarray, m: np.nda
     return (-k * rho * np.linalg.norm(v, axis=1) / m)[:, None] * v
 
 
-def evaluate_reference(prob: LcvxProblem, r: np.ndarray, v: np.ndarray, m: np.ndarray) -> Reference:
-    """The exogenous terms of the SOCP on the reference ``(r, v, m)`` (rows = nodes)."""
+def evaluate_reference(prob: LcvxProblem, r: np.ndarray, v: np.ndarray, m: np.ndarray,
+                       aoa_on: np.ndarray | None = None) -> Reference:
+    """The exogenous terms of the SOCP on the reference ``(r, v, m)`` (rows = nodes); ``aoa_on`` (bool, K):
+    nodes where the angle-of-attack cone stays imposed whatever the reference's Q (a sticky trigger)."""
     p = prob.params
     K = r.shape[0]
     rho, drho, P, g = _atmosphere(prob, r[:, 0])
@@ -172,6 +174,8 @@ def evaluate_reference(prob: LcvxProblem, r: np.ndarray, v: np.ndarray, m: np.nd
     aoa_cos = np.full(K, -1.0)
     if prob.aoa_enabled:
         on = (s > 1e-6) & (0.5 * rho * s * s > prob.q_max_pa)
+        if aoa_on is not None:
+            on |= aoa_on & (s > 1e-6)
         aoa_dir[on] = -v[on] / s[on, None]
         aoa_cos[on] = math.cos(prob.alpha_max_rad)
     return Reference(w, jv, jh, np.array(v, dtype=float), np.array(r[:, 0], dtype=float), P, np.log(m), rho_min,

@@ -27,6 +27,7 @@ class Planner:
         self.prob = prob
         self.socp = {False: LcvxSocp(prob, False), True: LcvxSocp(prob, True)}
         self.times: list[float] = []
+        self.aoa_on = np.zeros(prob.K, dtype=bool)
 
     def solve(self, t_f, ref, free, objective, d_max=0.0) -> tuple[float, SocpResult]:
         sp_ = self.socp[free]
@@ -46,7 +47,15 @@ class Planner:
 
     def reference(self, res: SocpResult, free: bool) -> Reference:
         r, v, m, _u, _s = self.trajectory(res, free)
-        return evaluate_reference(self.prob, r, v, m)
+        return self.evaluate(r, v, m)
+
+    def evaluate(self, r, v, m) -> Reference:
+        """The terms on ``(r, v, m)``; the angle-of-attack trigger is sticky over the planner's life (a node
+        once triggered stays so: the trigger set cannot cycle, test_lcvx_aoa)."""
+        ref = evaluate_reference(self.prob, r, v, m, self.aoa_on)
+        if self.prob.aoa_enabled:
+            self.aoa_on |= ref.aoa_cos > -1.0
+        return ref
 
     def search(self, ref, free, objective, d_max=0.0, t_start=None, stop_below=-math.inf, tol_rel=TOL_TF):
         """Scan, bracket, then parabolic / golden-section search of t_f for the least cost (``inf`` where
@@ -132,14 +141,14 @@ class Planner:
             if res is None or not res.feasible:
                 break
             traj = self.trajectory(res, free)[:3]
-            new = evaluate_reference(self.prob, *traj)
+            new = self.evaluate(*traj)
             change = float(np.max(np.abs(new.w - ref.w)))
             if change < tol_w:
                 ref = new
                 break
             if prev is not None and change > 0.5 * last:
                 traj = tuple(0.5 * (a + b) for a, b in zip(traj, prev))
-                new = evaluate_reference(self.prob, *traj)
+                new = self.evaluate(*traj)
             prev, last, ref = traj, change, new
             cost, res = self.solve(t_f, ref, free, objective, d_max)
         return cost, res, ref, change

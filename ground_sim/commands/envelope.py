@@ -10,7 +10,8 @@ from pathlib import Path
 def register(sub) -> None:
     p = sub.add_parser("envelope", help="solve (or fly, --closed-loop) a grid of initial conditions around Table 2")
     p.add_argument("--case", action="append", default=None,
-                   help="Table 1 case (repeatable; default SCVxTime1 and LosslessTime2)")
+                   help="Table 1 case (repeatable; default SCVxTime1 and LosslessTime2; with --closed-loop the "
+                        "flight software's own case, fsw.toml)")
     p.add_argument("--planner", choices=("scvx", "lcvx"), default="scvx", help="guidance planner (default scvx)")
     p.add_argument("--grid", type=Path, default=None, help="grid TOML (default ground_sim/data/envelope_default.toml)")
     p.add_argument("--nodes", type=int, default=None, help="number of nodes K (default: guidance.toml)")
@@ -31,7 +32,14 @@ def run(args) -> int:
     from ground_sim.envelope import DEFAULT_CASES, EnvelopeSpec, load_grid, run_envelope
     from ground_sim.envelope.report import human_summary
     grid = load_grid(args.grid)
-    spec = EnvelopeSpec(grid=grid, cases=tuple(args.case or DEFAULT_CASES), planner=args.planner, nodes=args.nodes,
+    cases = args.case
+    if not cases:
+        if args.closed_loop:
+            from flight_sw.params import load_fsw
+            cases = [load_fsw().guidance.case]
+        else:
+            cases = list(DEFAULT_CASES)
+    spec = EnvelopeSpec(grid=grid, cases=tuple(cases), planner=args.planner, nodes=args.nodes,
                         fsw_aoa=not args.scenario_aoa, closed_loop=args.closed_loop, timeout_s=args.timeout,
                         grid_source=str(args.grid or "ground_sim/data/envelope_default.toml"))
     out = args.out or Path("out/envelope" + ("_closed_loop" if args.closed_loop else ""))

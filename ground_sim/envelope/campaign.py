@@ -13,7 +13,9 @@ from __future__ import annotations
 import datetime
 import json
 import math
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -135,7 +137,9 @@ class Progress:
 def run_envelope(spec: EnvelopeSpec, out_dir: str | Path, *, workers: int | None = None,
                  scheduler: str | None = None, resume: bool = False, progress: TextIO | None = sys.stderr,
                  plots: bool = True) -> EnvelopeResult:
-    """Run (or ``resume``) the envelope into ``out_dir``; returns the summary and the rows (index order)."""
+    """Run (or ``resume``) the envelope into ``out_dir``; returns the summary and the rows (index order).
+
+    Ctrl-C or (in the main thread) SIGTERM stops it after recording every finished point (``interrupted``)."""
     from ground_sim.envelope.report import plot_envelope, summarize
     out = Path(out_dir)
     store = CampaignStore(out)
@@ -158,6 +162,11 @@ def run_envelope(spec: EnvelopeSpec, out_dir: str | Path, *, workers: int | None
     t0 = time.monotonic()
     desc = "none (nothing to run)"
     store.open_journal()
+    old_term = None
+    if threading.current_thread() is threading.main_thread():
+        def on_term(signum, frame):     # SIGTERM (batch schedulers, kill): the same clean stop as Ctrl-C
+            raise KeyboardInterrupt
+        old_term = signal.signal(signal.SIGTERM, on_term)
     try:
         if todo:
             ex = make_executor(workers, scheduler, hard_timeout_s=spec.timeout_s + max(2.0, 0.25 * spec.timeout_s))
@@ -189,6 +198,8 @@ def run_envelope(spec: EnvelopeSpec, out_dir: str | Path, *, workers: int | None
                 ex.close()
     finally:
         store.close()
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
     rows = sorted(store.read_journal().values(), key=lambda r: r["index"])
     if rows:
         write_table(out / "points", rows, fmt="csv")
