@@ -225,7 +225,8 @@ def _starting_reference(pl: Planner, prob: LcvxProblem, objective, tol_w):
     pl.times.extend(base.socp_times_s)
     if base.r_I.size == 0:
         return ref, None, base.n_solves
-    return pl.evaluate(base.r_I, base.v_I, base.m), base.t_f, base.n_solves
+    return (pl.evaluate(base.r_I, base.v_I, base.m, base.T_I / base.m[:, None], base.Gamma / base.m, t_f=base.t_f),
+            base.t_f, base.n_solves)
 
 
 def solve_at_tf(prob: LcvxProblem, t_f: float, objective: str = "fuel", tol_w: float = 1e-2,
@@ -355,7 +356,7 @@ def lcvx_reference(problem, x0=None, q0_fixed: bool | None = None, solution: Lcv
     return X, U, float(sol.t_f), sol
 
 
-def initial_guess_6dof(problem, x0=None, q0_fixed: bool | None = None):
+def initial_guess_6dof(problem, x0=None, q0_fixed: bool | None = None, aoa: bool | None = None):
     """Cold start of the 6-DoF guidance from the minimum-fuel LCvx plan of the same problem.
 
     Parameters
@@ -364,6 +365,8 @@ def initial_guess_6dof(problem, x0=None, q0_fixed: bool | None = None):
         Its K, vehicle, environment, scenario and settings define the 3-DoF problem (:func:`problem_from_guidance`).
     x0 : ndarray (14,), optional
         Initial state (default the scenario's).  q0_fixed : keep x0's attitude at node 0 (default: scenario's).
+    aoa : bool, optional
+        Plan with the angle-of-attack cone (default: the problem's ``stc_enable``; see :func:`lcvx_reference`).
 
     Returns
     -------
@@ -372,7 +375,7 @@ def initial_guess_6dof(problem, x0=None, q0_fixed: bool | None = None):
         final attitude at the last node), omega_B from the attitude change (omega_x = 0), thrust in the body
         frame, sigma = t_f.  None when the LCvx found no plan (:func:`lcvx_reference` returns the reason).
     """
-    X, U, sigma, _sol = lcvx_reference(problem, x0, q0_fixed)
+    X, U, sigma, _sol = lcvx_reference(problem, x0, q0_fixed, aoa=aoa)
     return X, U, sigma
 
 

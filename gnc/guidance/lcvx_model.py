@@ -28,11 +28,12 @@ import numpy as np
 from numba import njit
 
 from gnc.models.atmosphere import atmosphere_state
-from gnc.models.dynamics import (I_M, I_R, I_V, P_AE, P_ATM, P_HSCALE, P_ISP_G0, P_P0, P_RHO0, P_SREF,
-                                 gravity)
+from gnc.models.dynamics import (I_M, I_R, I_V, N_PARAMS, P_AE, P_ATM, P_G0, P_HSCALE, P_ISP_G0, P_P0, P_RE,
+                                 P_RHO0, P_SREF, gravity)
 
 __all__ = ["LcvxProblem", "Reference", "straight_line_reference", "evaluate_reference", "point_mass_rhs",
-           "point_mass_defects", "drag_acceleration"]
+           "point_mass_defects", "propagate_intervals", "defect_correction", "drag_acceleration",
+           "atmosphere_arrays", "compile_kernels", "initial_state_vector"]
 
 
 @dataclass(frozen=True)
@@ -112,6 +113,9 @@ class Reference:
     rho_min: np.ndarray    # (K,) net thrust lower bound, N
     aoa_dir: np.ndarray    # (K, 3) unit -v_ref where the AoA cone is active, else anything
     aoa_cos: np.ndarray    # (K,) cos(alpha_max) where active, -1 (inactive: implied by |u| <= sigma) else
+    # (K-1, 7) defect correction [r (m), v (m/s), z]: exact point-mass propagation of each reference interval
+    # minus the SOCP's discrete model evaluated on the reference (zero without reference controls)
+    correction: np.ndarray | None = None
 
     def evaluated_only(self) -> "Reference":
         """The same terms with the drag Jacobians zeroed: drag evaluated on the reference, not linearised (the
@@ -196,6 +200,56 @@ def point_mass_rhs(prob: LcvxProblem, y: np.ndarray, u: np.ndarray) -> np.ndarra
     return out
 
 
+@njit(cache=True)
+def _rhs_into(params, c_ax, y, u, out):
+    """:func:`point_mass_rhs` of one state ``y = [r, v, m]`` into ``out`` (numba)."""
+    rho, _d, P, _dp, _a = atmosphere_state(int(params[P_ATM]), y[0], params[P_RHO0], params[P_P0], params[P_HSCALE])
+    g = gravity(y[0], params)[0]
+    s = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5])
+    k = 0.5 * params[P_SREF] * c_ax * rho * s / y[6]
+    un = math.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    for i in range(3):
+        out[i] = y[3 + i]
+        out[3 + i] = u[i] - k * y[3 + i]
+    out[3] -= g
+    out[6] = -(y[6] * un + params[P_AE] * P) / params[P_ISP_G0]
+
+
+@njit(cache=True)
+def _propagate(params, c_ax, h_int, Y0, U, substeps, out):
+    n = Y0.shape[0]
+    k1, k2, k3, k4 = np.empty(7), np.empty(7), np.empty(7), np.empty(7)
+    y, tmp, ua, ub, uc = np.empty(7), np.empty(7), np.empty(3), np.empty(3), np.empty(3)
+    for i in range(n):
+        h = h_int[i] / substeps
+        y[:] = Y0[i]
+        for j in range(substeps):
+            s0, s1, s2 = j / substeps, (j + 0.5) / substeps, (j + 1.0) / substeps
+            for c in range(3):
+                ua[c] = (1 - s0) * U[i, c] + s0 * U[i + 1, c]
+                ub[c] = (1 - s1) * U[i, c] + s1 * U[i + 1, c]
+                uc[c] = (1 - s2) * U[i, c] + s2 * U[i + 1, c]
+            _rhs_into(params, c_ax, y, ua, k1)
+            tmp[:] = y + 0.5 * h * k1
+            _rhs_into(params, c_ax, tmp, ub, k2)
+            tmp[:] = y + 0.5 * h * k2
+            _rhs_into(params, c_ax, tmp, ub, k3)
+            tmp[:] = y + h * k3
+            _rhs_into(params, c_ax, tmp, uc, k4)
+            y[:] = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        out[i] = y
+
+
+def propagate_intervals(prob: LcvxProblem, dt, r, v, m, u, substeps: int = 20) -> np.ndarray:
+    """``(K-1, 7)`` end states ``[r, v, m]`` of every interval integrated from its starting node through
+    :func:`point_mass_rhs` (RK4, ``substeps`` steps, ``u`` first-order hold); ``dt`` scalar or per interval."""
+    Y0 = np.ascontiguousarray(np.column_stack([r[:-1], v[:-1], m[:-1]]), dtype=float)
+    h = np.ascontiguousarray(np.broadcast_to(np.asarray(dt, dtype=float), (Y0.shape[0],)))
+    out = np.empty_like(Y0)
+    _propagate(prob.params, float(prob.c_ax), h, Y0, np.ascontiguousarray(u, dtype=float), int(substeps), out)
+    return out
+
+
 def point_mass_defects(prob: LcvxProblem, t: np.ndarray, r: np.ndarray, v: np.ndarray, m: np.ndarray,
                        u: np.ndarray, substeps: int = 20) -> dict:
     """Largest defects of a plan re-integrated through :func:`point_mass_rhs`, interval by interval.
@@ -203,28 +257,48 @@ def point_mass_defects(prob: LcvxProblem, t: np.ndarray, r: np.ndarray, v: np.nd
     Each interval starts from its plan node and is integrated (RK4, ``substeps`` steps; ``u`` first-order
     hold) to the next node; returns the largest position (m), velocity (m/s) and mass (kg) differences.
     """
-    y = np.column_stack([r[:-1], v[:-1], m[:-1]])
-    dt = np.diff(t)[:, None]
-    h = dt / substeps
-    for j in range(substeps):
-        s0 = j / substeps
-        s1 = (j + 0.5) / substeps
-        s2 = (j + 1.0) / substeps
-        ua = (1 - s0) * u[:-1] + s0 * u[1:]
-        ub = (1 - s1) * u[:-1] + s1 * u[1:]
-        uc = (1 - s2) * u[:-1] + s2 * u[1:]
-        k1 = point_mass_rhs(prob, y, ua)
-        k2 = point_mass_rhs(prob, y + 0.5 * h * k1, ub)
-        k3 = point_mass_rhs(prob, y + 0.5 * h * k2, ub)
-        k4 = point_mass_rhs(prob, y + h * k3, uc)
-        y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-    d = y - np.column_stack([r[1:], v[1:], m[1:]])
+    d = propagate_intervals(prob, np.diff(t), r, v, m, u, substeps) - np.column_stack([r[1:], v[1:], m[1:]])
     return {"position_m": float(np.max(np.linalg.norm(d[:, 0:3], axis=1))),
             "velocity_m_s": float(np.max(np.linalg.norm(d[:, 3:6], axis=1))),
             "mass_kg": float(np.max(np.abs(d[:, 6])))}
+
+
+def defect_correction(prob: LcvxProblem, ref: Reference, t_f: float, r, v, m, u, sigma,
+                      substeps: int = 8) -> np.ndarray:
+    """``(K-1, 7)``: exact propagation of each reference interval minus the SOCP's discrete model on it.
+
+    Added to the dynamics rows, it makes the model exact at the reference (the role of ``z_k`` in the 6-DoF
+    first-order hold, Eq. 14): at the fixed point the plan's re-integration defects vanish instead of
+    carrying the trapezoid error of drag over dt (test_lcvx_dynamics)."""
+    K = r.shape[0]
+    dt = t_f / (K - 1)
+    exact = propagate_intervals(prob, dt, r, v, m, u, substeps)
+    a = u + ref.w
+    c = prob.exhaust_speed
+    bp = prob.params[P_AE] * ref.pressure / (c * m)
+    model = np.empty((K - 1, 7))
+    model[:, 0:3] = r[:-1] + dt * v[:-1] + dt * dt * (a[:-1] / 3 + a[1:] / 6)
+    model[:, 3:6] = v[:-1] + 0.5 * dt * (a[:-1] + a[1:])
+    z = np.log(m)
+    model[:, 6] = z[:-1] - 0.5 * dt * (sigma[:-1] / c + bp[:-1] + sigma[1:] / c + bp[1:])
+    out = exact.copy()
+    out[:, 6] = np.log(exact[:, 6])
+    return out - model
 
 
 def initial_state_vector(x0) -> tuple[np.ndarray, np.ndarray, float]:
     """(r, v, m) of a 6-DoF state vector (layout of :mod:`gnc.models.dynamics`)."""
     x0 = np.asarray(x0, dtype=float)
     return x0[I_R:I_R + 3].copy(), x0[I_V:I_V + 3].copy(), float(x0[I_M])
+
+
+def compile_kernels() -> None:
+    """Run the numba kernels of the model once (JIT compilation or cache loading happens here, not inside the
+    first plan of a flight: call it at start-up, as :class:`gnc.guidance.scvx.SCvxGuidance` does for its own)."""
+    h = np.array([1000.0, 0.0])
+    rho, drho, P, g = (np.empty(2) for _ in range(4))
+    params = np.zeros(N_PARAMS)
+    params[P_ISP_G0], params[P_ATM], params[P_G0], params[P_RE] = 3000.0, 1.0, 9.80665, 6.371e6
+    atmosphere_arrays(params, h, rho, drho, P, g)
+    Y0 = np.array([[1000.0, 0.0, 0.0, -10.0, 0.0, 0.0, 1000.0]])
+    _propagate(params, 0.5, np.array([1.0]), Y0, np.zeros((2, 3)), 1, np.empty_like(Y0))

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from gnc.guidance.lcvx_model import LcvxProblem, Reference, evaluate_reference
+from gnc.guidance.lcvx_model import LcvxProblem, Reference, defect_correction, evaluate_reference
 from gnc.guidance.lcvx_socp import IZ, NV, LcvxSocp, SocpResult
 
 __all__ = ["Planner", "parabola_vertex", "GOLDEN", "FIXED_POINT_MAX", "SCAN", "SCAN_WIDE", "TOL_TF"]
@@ -28,6 +28,7 @@ class Planner:
         self.socp = {False: LcvxSocp(prob, False), True: LcvxSocp(prob, True)}
         self.times: list[float] = []
         self.aoa_on = np.zeros(prob.K, dtype=bool)
+        self.correct = True          # defect correction of the discrete model (lcvx_model.defect_correction)
 
     def solve(self, t_f, ref, free, objective, d_max=0.0) -> tuple[float, SocpResult]:
         sp_ = self.socp[free]
@@ -46,15 +47,17 @@ class Planner:
         return self.socp[free].unpack(res.x)
 
     def reference(self, res: SocpResult, free: bool) -> Reference:
-        r, v, m, _u, _s = self.trajectory(res, free)
-        return self.evaluate(r, v, m)
+        return self.evaluate(*self.trajectory(res, free), t_f=res.t_f)
 
-    def evaluate(self, r, v, m) -> Reference:
-        """The terms on ``(r, v, m)``; the angle-of-attack trigger is sticky over the planner's life (a node
-        once triggered stays so: the trigger set cannot cycle, test_lcvx_aoa)."""
+    def evaluate(self, r, v, m, u=None, sigma=None, t_f=None) -> Reference:
+        """The terms on ``(r, v, m)`` -- with the plan's controls and t_f, the defect correction too; the
+        angle-of-attack trigger is sticky over the planner's life (a node once triggered stays so: the trigger
+        set cannot cycle, test_lcvx_aoa)."""
         ref = evaluate_reference(self.prob, r, v, m, self.aoa_on)
         if self.prob.aoa_enabled:
             self.aoa_on |= ref.aoa_cos > -1.0
+        if u is not None and self.correct:
+            ref.correction = defect_correction(self.prob, ref, t_f, r, v, m, u, sigma)
         return ref
 
     def search(self, ref, free, objective, d_max=0.0, t_start=None, stop_below=-math.inf, tol_rel=TOL_TF):
@@ -140,15 +143,15 @@ class Planner:
         for _ in range(iters):
             if res is None or not res.feasible:
                 break
-            traj = self.trajectory(res, free)[:3]
-            new = self.evaluate(*traj)
+            traj = self.trajectory(res, free)
+            new = self.evaluate(*traj, t_f=t_f)
             change = float(np.max(np.abs(new.w - ref.w)))
             if change < tol_w:
                 ref = new
                 break
             if prev is not None and change > 0.5 * last:
                 traj = tuple(0.5 * (a + b) for a, b in zip(traj, prev))
-                new = self.evaluate(*traj)
+                new = self.evaluate(*traj, t_f=t_f)
             prev, last, ref = traj, change, new
             cost, res = self.solve(t_f, ref, free, objective, d_max)
         return cost, res, ref, change

@@ -166,6 +166,10 @@ class LcvxSocp:
         ent += [(ro, col(k + 1, IZ), 1.0 - 0.5 * dt * bp[1:]), (ro, col(k, IZ), -1.0 - 0.5 * dt * bp[:-1]),
                 (ro, col(k, IS), dt * A / (2 * c_ex)), (ro, col(k + 1, IS), dt * A / (2 * c_ex))]
         b[:, 6] = -0.5 * dt * (bp[:-1] * (1 + ref.z[:-1]) + bp[1:] * (1 + ref.z[1:]))
+        if ref.correction is not None:      # defect correction: the model exact at the reference
+            b[:, 0:3] += ref.correction[:, 0:3] / L
+            b[:, 3:6] += ref.correction[:, 3:6] / V
+            b[:, 6] += ref.correction[:, 6]
         R.block(7 * (K - 1), ent, b.ravel(), [])
         # --- boundary conditions (ZERO)
         N = K - 1

@@ -122,7 +122,7 @@ def solve_point(inputs: EnvelopeInputs) -> dict:
     if inputs.planner == "lcvx":
         from gnc.guidance.lcvx import problem_from_guidance, solve_lcvx
         g = _guidance(inputs.case, inputs.nodes, sc)
-        sol = solve_lcvx(problem_from_guidance(g.problem, x0))
+        sol = solve_lcvx(problem_from_guidance(g.problem, x0, aoa=g.problem.settings.stc_enable))
         ok = sol.status == "converged"
         return {"status": sol.status, "converged": ok, "message": sol.message, "iterations": sol.n_solves,
                 "solve_time_s": sol.solve_time_s, "tof_s": _num(sol.t_f), "final_mass_kg": _num(sol.final_mass_kg),

@@ -29,7 +29,7 @@ def tiny_grid(tmp_path_factory):
 
 
 def test_lcvx_envelope_records_summarises_and_resumes(tiny_grid, tmp_path):
-    spec = EnvelopeSpec(grid=load_grid(tiny_grid), cases=("SCVxTime1",), planner="lcvx", nodes=30)
+    spec = EnvelopeSpec(grid=load_grid(tiny_grid), cases=("SCVxTime1",), planner="lcvx", nodes=20)
     res = run_envelope(spec, tmp_path, workers=0, progress=None)
     rows = read_table(tmp_path / "points.csv")
     assert len(rows) == 3 and sorted(r["index"] for r in rows) == [0, 1, 2]

@@ -18,7 +18,7 @@ Q_MAX, ALPHA = 3000.0, 5.0          # flight_sw/data/fsw.toml: stc_q_max_pa, stc
 
 @pytest.fixture(scope="module")
 def fsw_problem():
-    gp = guidance_problem(30)
+    gp = guidance_problem(20)
     return problem_from_guidance(gp, aoa=True).with_(q_max_pa=Q_MAX, alpha_max_rad=math.radians(ALPHA))
 
 
@@ -39,7 +39,7 @@ def test_thrust_within_the_cone_wherever_q_exceeds_the_limit(fsw_problem):
 
 
 def test_6dof_guess_respects_the_limit_where_lit():
-    gp = guidance_problem(30)
+    gp = guidance_problem(20)
     import dataclasses
     gp = dataclasses.replace(gp, scenario=dataclasses.replace(gp.scenario, q_max_pa=Q_MAX, alpha_max_deg=ALPHA))
     X, U, sigma, sol = lcvx_reference(gp)

@@ -16,7 +16,7 @@ from lcvx_helpers import guidance_problem
 @pytest.fixture(scope="module")
 def guess():
     gp = guidance_problem(20)
-    X, U, sigma, sol = lcvx_reference(gp)
+    X, U, sigma, sol = lcvx_reference(gp, aoa=False)
     return gp, X, U, sigma, sol
 
 
@@ -52,7 +52,7 @@ def test_body_x_along_the_thrust_and_within_the_limits(guess):
 
 def test_public_wrapper_matches():
     gp = guidance_problem(20)
-    X, U, sigma = initial_guess_6dof(gp)
+    X, U, sigma = initial_guess_6dof(gp, aoa=False)
     assert X.shape == (gp.K, NX) and np.isfinite(sigma)
 
 

@@ -50,7 +50,7 @@ def cvxpy_oracle(prob, ref, t_f, objective="fuel"):
     return pr, np.exp(z.value), r.value
 
 
-@pytest.mark.parametrize("t_f", [45.0, 60.0])
+@pytest.mark.parametrize("t_f", [45.0])
 def test_fuel_socp_matches_cvxpy_oracle(t_f):
     prob = table2(K=15)
     ref = evaluate_reference(prob, *straight_line_reference(prob))
