@@ -86,6 +86,7 @@ class Solved:
     setup_s: float
     x: np.ndarray = field(repr=False)
     obj: float
+    cpu_s: float = float("nan")   # its process CPU time
 
 
 def solve(P: Conic, settings, reps: int = 1) -> Solved:
@@ -94,15 +95,17 @@ def solve(P: Conic, settings, reps: int = 1) -> Solved:
     t0 = time.perf_counter()
     solver = clarabel.DefaultSolver(Pm, P.c, P.A, P.b, clarabel_cones(P.cones), settings)
     setup = time.perf_counter() - t0
-    walls, sol = [], None
+    walls, cpus, sol = [], [], None
     for _ in range(reps):
         if sol is not None:
             solver.update(q=P.c, A=P.A.data, b=P.b)
+        c0 = time.process_time()
         t0 = time.perf_counter()
         sol = solver.solve()
         walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
     return Solved(str(sol.status), int(sol.iterations), float(np.median(walls)), setup, np.asarray(sol.x),
-                  float(sol.obj_val))
+                  float(sol.obj_val), float(np.median(cpus)))
 
 
 def cone_residual(P: Conic, x: np.ndarray) -> float:
@@ -191,19 +194,25 @@ def time_ldl(P: Conic, reps: int = 20) -> dict:
             t2 = time.perf_counter()
             fact.append(t1 - t0)
             sol.append(t2 - t1)
+        c0 = time.process_time()
+        for _ in range(reps):
+            s.update(K, upper=True)
+            s.solve(rhs)
+        cpu = (time.process_time() - c0) / reps
         L = s.factors()[0]
         return dict(method="qdldl (AMD)", factor_s=float(np.median(fact)), solve_s=float(np.median(sol)),
-                    total_s=float(np.median(np.add(fact, sol))), nnz_L=int(L.nnz))
+                    total_s=float(np.median(np.add(fact, sol))), cpu_s=cpu, nnz_L=int(L.nnz))
     from scipy.sparse.linalg import splu
     Kfull = (K + sp.triu(K, 1).T).tocsc()
     ts = []
+    c0 = time.process_time()
     for _ in range(reps):
         t0 = time.perf_counter()
         lu = splu(Kfull, permc_spec="COLAMD")
         lu.solve(rhs)
         ts.append(time.perf_counter() - t0)
     return dict(method="scipy splu (COLAMD, LU)", factor_s=float(np.median(ts)), solve_s=0.0,
-                total_s=float(np.median(ts)), nnz_L=int(lu.L.nnz))
+                total_s=float(np.median(ts)), cpu_s=(time.process_time() - c0) / reps, nnz_L=int(lu.L.nnz))
 
 
 # ============================================================================================ captures
@@ -237,6 +246,8 @@ SETTINGS_VARIANTS = (
     ("dynamic regularisation off", dict(dynamic_regularization_enable=False)),
     ("equilibration off", dict(equilibrate_enable=False)),
     ("equilibration 3 passes", dict(equilibrate_max_iter=3)),
+    ("IR at most 1 step, reltol 1e-10", dict(iterative_refinement_max_iter=1, iterative_refinement_reltol=1e-10)),
+    ("IR reltol 1e-9 / abstol 1e-10", dict(iterative_refinement_reltol=1e-9, iterative_refinement_abstol=1e-10)),
     ("direct_solve_method faer, 1 thread", dict(direct_solve_method="faer", max_threads=1)),
     ("direct_solve_method faer, 2 threads", dict(direct_solve_method="faer", max_threads=2)),
 )
@@ -256,8 +267,8 @@ def settings_study(problems: list, reps: int = 3, variants=SETTINGS_VARIANTS) ->
                 rows = None
                 out.append(dict(name=name, error=f"{type(exc).__name__}: {exc}"))
                 break
-            rows.append(dict(tol=tol, status=r.status, iterations=r.iterations, wall_s=r.wall_s,
-                             per_ip_iteration_s=r.wall_s / max(r.iterations, 1),
+            rows.append(dict(tol=tol, status=r.status, iterations=r.iterations, wall_s=r.cpu_s,
+                             per_ip_iteration_s=r.cpu_s / max(r.iterations, 1),
                              obj_rel_err=abs(r.obj - ref.obj) / max(1.0, abs(ref.obj)),
                              residual=cone_residual(P, r.x)))
         if rows is not None:
@@ -430,24 +441,26 @@ def clarabel_timers(solver) -> dict:
 
 
 def timed_breakdown(P: Conic, settings, reps: int = 5) -> dict:
-    """Per interior-point iteration: Clarabel's total and its KKT update / KKT solve timers, each solve of a
-    re-used solver paired with a fresh LDL timing of the same KKT structure (interleaved, so a load change hits
-    both); medians, and the median of the paired ratios ``ip_over_ldl``."""
+    """Per interior-point iteration: Clarabel's total and its KKT update / KKT solve timers (wall), each solve
+    of a re-used solver paired with a fresh LDL timing of the same KKT structure; medians, and the median of the
+    paired ratios of CPU times ``ip_over_ldl`` (CPU: not inflated by the other processes of a shared machine)."""
     Pm = sp.csc_matrix((P.n, P.n))
     solver = clarabel.DefaultSolver(Pm, P.c, P.A, P.b, clarabel_cones(P.cones), settings)
     rows = []
     for _ in range(reps):
         ldl = time_ldl(P, reps=5)
         solver.update(q=P.c)
+        c0 = time.process_time()
         t0 = time.perf_counter()
         sol = solver.solve()
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - c0
         t = clarabel_timers(solver)
         it = max(int(sol.iterations), 1)
         ip = t.get("IP_iteration", np.nan) / it
         rows.append(dict(wall=wall / it, ip=ip, kkt_update=t.get("kkt_update", np.nan) / it,
                          kkt_solve=t.get("kkt_solve", np.nan) / it, iterations=it, ldl_s=ldl["total_s"],
-                         ip_over_ldl=ip / ldl["total_s"]))
+                         cpu_per_ip=cpu / it, ldl_cpu_s=ldl["cpu_s"], ip_over_ldl=(cpu / it) / ldl["cpu_s"]))
     return {k: float(np.median([r[k] for r in rows])) for k in rows[0]}
 
 
@@ -482,7 +495,7 @@ def reformulation_study(problems: list, layout, reps: int = 2) -> list[dict]:
             tot, n, ob = 0.0, 0, []
             for tol, P in ps:
                 r = solve(P, base_settings(tol))
-                tot += r.wall_s
+                tot += r.cpu_s
                 n += r.iterations
                 ob.append(r.obj + P.extra.get("const", 0.0))
             walls[name].append(tot)
