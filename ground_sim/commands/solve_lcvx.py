@@ -32,6 +32,8 @@ def run_lcvx(args, problem: GuidanceProblem) -> int:
     converged, 1 otherwise."""
     from ground_sim.cli import emit
     lp = problem_from_guidance(problem)
+    if getattr(args, "manifest", None) is not None:
+        args.manifest["guidance"] = {"mode": "lcvx (one SOCP per t_f, no budget)", "objective": args.objective}
     sol = solve_lcvx(lp, args.objective)
     summ = sol.summary()
     summ["case_settings"] = {"nodes": problem.K, "scenario": problem.scenario.name}

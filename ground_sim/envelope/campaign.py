@@ -10,7 +10,6 @@ the same envelope (grid digest, cases, planner, nodes, AoA settings, closed loop
 """
 from __future__ import annotations
 
-import datetime
 import json
 import math
 import signal
@@ -82,12 +81,18 @@ class EnvelopeSpec:
                 "planner": self.planner, "nodes": self.nodes, "fsw_aoa": self.fsw_aoa, "closed_loop": self.closed_loop}
 
     def manifest(self) -> dict:
-        import numpy
+        """The envelope's ``manifest.json``: what it is (:meth:`identity`, the grid) and how it was made (the
+        fields of every ``rlv`` manifest, :func:`ground_sim.manifest.build_manifest`)."""
+        from ground_sim.manifest import build_manifest
+        mode = ({"mode": "deterministic", "note": "flight software with budget_mode = iterations"}
+                if self.closed_loop else {"mode": "iteration cap", "budget_s": 120.0, "planner": self.planner})
+        common = build_manifest("envelope", guidance=mode)
+        common["manifest_format"] = common.pop("format")
         m = self.identity()
         m.update({"grid": self.grid.to_table(), "grid_source": self.grid_source, "timeout_s": self.timeout_s,
                   "run_function": self.run_function, "points_per_case": len(self.grid.points_table()),
-                  "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-                  "python": sys.version.split()[0], "numpy": numpy.__version__, "code_version": code_version()})
+                  "created_utc": common["started_utc"], "code_version": code_version()})
+        m.update({k: v for k, v in common.items() if k not in m})
         return m
 
 
