@@ -10,10 +10,11 @@ the same envelope (grid digest, cases, planner, nodes, AoA settings, closed loop
 """
 from __future__ import annotations
 
-import datetime
 import json
 import math
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -80,12 +81,18 @@ class EnvelopeSpec:
                 "planner": self.planner, "nodes": self.nodes, "fsw_aoa": self.fsw_aoa, "closed_loop": self.closed_loop}
 
     def manifest(self) -> dict:
-        import numpy
+        """The envelope's ``manifest.json``: what it is (:meth:`identity`, the grid) and how it was made (the
+        fields of every ``rlv`` manifest, :func:`ground_sim.manifest.build_manifest`)."""
+        from ground_sim.manifest import build_manifest
+        mode = ({"mode": "deterministic", "note": "flight software with budget_mode = iterations"}
+                if self.closed_loop else {"mode": "iteration cap", "budget_s": 120.0, "planner": self.planner})
+        common = build_manifest("envelope", guidance=mode)
+        common["manifest_format"] = common.pop("format")
         m = self.identity()
         m.update({"grid": self.grid.to_table(), "grid_source": self.grid_source, "timeout_s": self.timeout_s,
                   "run_function": self.run_function, "points_per_case": len(self.grid.points_table()),
-                  "created_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-                  "python": sys.version.split()[0], "numpy": numpy.__version__, "code_version": code_version()})
+                  "created_utc": common["started_utc"], "code_version": code_version()})
+        m.update({k: v for k, v in common.items() if k not in m})
         return m
 
 
@@ -135,7 +142,9 @@ class Progress:
 def run_envelope(spec: EnvelopeSpec, out_dir: str | Path, *, workers: int | None = None,
                  scheduler: str | None = None, resume: bool = False, progress: TextIO | None = sys.stderr,
                  plots: bool = True) -> EnvelopeResult:
-    """Run (or ``resume``) the envelope into ``out_dir``; returns the summary and the rows (index order)."""
+    """Run (or ``resume``) the envelope into ``out_dir``; returns the summary and the rows (index order).
+
+    Ctrl-C or (in the main thread) SIGTERM stops it after recording every finished point (``interrupted``)."""
     from ground_sim.envelope.report import plot_envelope, summarize
     out = Path(out_dir)
     store = CampaignStore(out)
@@ -158,6 +167,11 @@ def run_envelope(spec: EnvelopeSpec, out_dir: str | Path, *, workers: int | None
     t0 = time.monotonic()
     desc = "none (nothing to run)"
     store.open_journal()
+    old_term = None
+    if threading.current_thread() is threading.main_thread():
+        def on_term(signum, frame):     # SIGTERM (batch schedulers, kill): the same clean stop as Ctrl-C
+            raise KeyboardInterrupt
+        old_term = signal.signal(signal.SIGTERM, on_term)
     try:
         if todo:
             ex = make_executor(workers, scheduler, hard_timeout_s=spec.timeout_s + max(2.0, 0.25 * spec.timeout_s))
@@ -189,6 +203,8 @@ def run_envelope(spec: EnvelopeSpec, out_dir: str | Path, *, workers: int | None
                 ex.close()
     finally:
         store.close()
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
     rows = sorted(store.read_journal().values(), key=lambda r: r["index"])
     if rows:
         write_table(out / "points", rows, fmt="csv")
