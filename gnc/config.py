@@ -19,7 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 __all__ = [
-    "ConfigError", "build", "read_toml", "data_path", "load_table",
+    "ConfigError", "build", "read_toml", "data_path", "load_table", "require", "defaults_disagreeing",
     "MassProps", "Engine", "Geometry", "Aero", "Limits", "Vehicle",
     "Environment", "BoundaryState", "Scenario", "Weights", "Guidance",
     "load_vehicle", "load_environment", "load_scenario", "load_guidance",
@@ -37,7 +37,11 @@ def data_path(name: str, package: str = "gnc") -> Path:
 
 
 def read_toml(path: str | Path) -> dict:
+    """The tables of the TOML file ``path``; every failure is a :class:`ConfigError` naming the file (missing,
+    a directory, unreadable, not UTF-8, not TOML -- guarded by ``tests/fuzz/test_fuzz_parameter_files.py``)."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a directory, not a parameter file")
     if not path.is_file():
         raise ConfigError(f"parameter file not found: {path}")
     try:
@@ -45,6 +49,12 @@ def read_toml(path: str | Path) -> dict:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the parameter file ({exc.strerror or exc})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: nested too deeply") from None
 
 
 def _coerce(value: Any, tp: Any, where: str):
@@ -91,6 +101,8 @@ def _coerce(value: Any, tp: Any, where: str):
 
 def build(cls, table: Mapping[str, Any], where: str = ""):
     """Build dataclass ``cls`` from a TOML table, checking names and types; then run its ``validate``."""
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"{where or cls.__name__}: expected a table, got {type(table).__name__}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = set(table) - set(fields)
@@ -129,9 +141,14 @@ def load_table(cls, path, section: str, extra_ok=()):
         raise ConfigError(f"{path}: {exc}") from None
 
 
-def _require(cond: bool, msg: str):
+def require(cond: bool, msg: str) -> None:
+    """Raise :class:`ConfigError` with ``msg`` (``"field: what is wrong"``) unless ``cond``: the one check
+    helper of every ``validate`` in the project."""
     if not cond:
         raise ConfigError(msg)
+
+
+_require = require
 
 
 # ----------------------------------------------------------------------------------------------- vehicle
@@ -378,3 +395,29 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
 
 def load_guidance(path: str | Path | None = None) -> Guidance:
     return load_table(Guidance, path or data_path("guidance.toml"), "guidance")
+
+
+def defaults_disagreeing(cls, table: Mapping[str, Any], where: str = "") -> list[str]:
+    """Where the dataclass ``cls`` (nested dataclasses included) and a TOML table give a parameter two values:
+    ``"path: default D, file F"`` for every field with a default that differs from the table's value, and
+    ``"path: required but absent"`` for a required field the table lacks.  Empty: one source of truth."""
+    out = []
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        path = f"{where}.{f.name}" if where else f.name
+        t = hints[f.name]
+        if dataclasses.is_dataclass(t):
+            out += defaults_disagreeing(t, table.get(f.name, {}), path)
+            continue
+        has_default = f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+        if f.name not in table:
+            if not has_default:
+                out.append(f"{path}: required but absent")
+            continue
+        if not has_default:
+            continue
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        value = _coerce(table[f.name], t, path)
+        if value != default:
+            out.append(f"{path}: default {default!r}, file {value!r}")
+    return out
