@@ -26,10 +26,11 @@ from collections import Counter
 
 import numpy as np
 
+from gnc.control.layout import RF_R, RF_V, S_R, S_T, S_V, S_X, S_X_END
 from gnc.control.reference import PlanTable
 from gnc.guidance.lcvx import lcvx_reference, problem_from_guidance, solve_lcvx
 
-__all__ = ["LcvxPlanner"]
+__all__ = ["LcvxPlanner", "FallbackPlans"]
 
 
 class LcvxPlanner:
@@ -123,3 +124,109 @@ class LcvxPlanner:
                 "objective": self.objective, "reachable": self.reachable,
                 "site_yz_m": [float(v) for v in self.site_yz_m], "message": self.last_message,
                 "max_solve_s": self.max_solve_s}
+
+
+class FallbackPlans:
+    """Which plan the powered descent flies, and safe mode's landing.
+
+    * :meth:`in_force` -- the 6-DoF plan of the store while it lasts, unless a rejection left it no longer
+      flown (:meth:`off_plan`) and an LCvx plan was made from the state of that request; else the LCvx
+      fallback plan; else none (the mode manager's "plan lost").
+    * :meth:`note_rejected` / :meth:`note_activated` -- the guidance's verdicts; a rejection makes an LCvx
+      request due (run by :meth:`run_due` off the control task), an activated 6-DoF plan takes over again.
+    * :meth:`request_safe` / :meth:`safe_tick` -- safe mode: the minimum-landing-error plan down to the
+      terminal phase's altitude, then the terminal phase to its landing point.
+
+    Parameters
+    ----------
+    problem : gnc.guidance.problem.GuidanceProblem
+    capacity : int
+        Plan-table capacity.
+    clock : callable
+        Wall clock (solve-time statistics).
+    grace_s : float
+        How long after its last node a plan still counts as in force (``modes.plan_grace_s``).
+    """
+
+    OFF_PLAN_M = 300.0      # a kept 6-DoF plan is "no longer flown" beyond these position / velocity errors
+    OFF_PLAN_M_S = 30.0
+
+    def __init__(self, problem, capacity: int, clock=time.perf_counter, grace_s: float = 1.0):
+        self.planner = LcvxPlanner(problem, capacity, clock)
+        self.grace_s = float(grace_s)
+        self.prefer = False           # fly the LCvx plan although a 6-DoF plan is stored (it is off it)
+        self.flying = "none"          # "6dof" | "lcvx" | "none"
+        self.due = ""                 # "" | "fuel" | "landing-error"
+        self.handed_over = False      # safe mode: the terminal phase flies the rest
+        self.handover_note = ""
+
+    def in_force(self, t: float, store):
+        """The table flown at ``t`` (or None), and :attr:`flying` set to say which."""
+        lc = self.planner
+        lc_ok = lc.has_plan and lc.objective == "fuel" and t <= lc.table.t_end_s + self.grace_s
+        if store.has_plan and t <= store.active.t_end_s + self.grace_s and not (self.prefer and lc_ok):
+            self.flying = "6dof"
+            return store.active
+        self.flying = "lcvx" if lc_ok else "none"
+        return lc.table if lc_ok else None
+
+    def note_rejected(self) -> None:
+        if self.due != "landing-error":
+            self.due = "fuel"
+
+    def note_activated(self) -> None:
+        self.prefer = False
+
+    def request_safe(self) -> None:
+        self.due = "landing-error"
+
+    @classmethod
+    def off_plan(cls, ref: np.ndarray, s: np.ndarray) -> bool:
+        """The state ``s`` (SensorData layout) is off the sampled reference ``ref`` (``RF_*`` layout) by more
+        than :attr:`OFF_PLAN_M` or :attr:`OFF_PLAN_M_S`: a 6-DoF plan kept after rejections, from an old
+        state, that the tracking no longer holds."""
+        dr = float(np.linalg.norm(s[S_R:S_R + 3] - ref[RF_R:RF_R + 3]))
+        dv = float(np.linalg.norm(s[S_V:S_V + 3] - ref[RF_V:RF_V + 3]))
+        return dr > cls.OFF_PLAN_M or dv > cls.OFF_PLAN_M_S
+
+    def run_due(self, s: np.ndarray, ref: np.ndarray) -> dict | None:
+        """Run the due LCvx request from the last good sample ``s``; returns an event record or None.  A
+        fallback request is skipped while a 6-DoF plan is in force and flown (the previous plan kept)."""
+        due, self.due = self.due, ""
+        if not due:
+            return None
+        t, x = float(s[S_T]), s[S_X:S_X_END]
+        if due == "fuel":
+            if self.flying == "6dof" and not self.off_plan(ref, s):
+                return None
+            ok = self.planner.plan(t, x, "fuel")
+            self.prefer = self.prefer or ok
+            return {"t_s": t, "event": "fallback-lcvx" if ok else "fallback-lcvx-failed",
+                    "message": self.planner.last_message}
+        ok = self.planner.plan(t, x, "landing-error")
+        return {"t_s": t, "event": "safe-landing-plan" if ok else "safe-landing-plan-failed",
+                "message": self.planner.last_message, "reachable": self.planner.reachable,
+                "site_yz_m": [float(v) for v in self.planner.site_yz_m]}
+
+    def safe_tick(self, t: float, s: np.ndarray, ctl):
+        """Safe mode's control tick: the landing plan while above the terminal altitude, then -- once -- the
+        hand-over to the terminal phase at the plan's landing point (the pad, or the nearest reachable point,
+        recorded in :attr:`handover_note`; the terminal phase's own off-pad check stays armed); without a plan,
+        the terminal phase from here."""
+        lc = self.planner
+        mine = lc.has_plan and lc.objective == "landing-error"
+        if mine and t <= lc.table.t_end_s and s[S_R] > ctl.control.terminal.altitude_m:
+            ctl.fins = True
+            return ctl.tick_plan(s, lc.table)
+        if not self.handed_over:
+            self.handed_over = True
+            if mine:
+                ctl.site_yz_m[:] = lc.site_yz_m
+                self.handover_note = (f"terminal phase to the LCvx landing point {np.hypot(*lc.site_yz_m):.0f} m "
+                                      f"from the pad ({'the pad' if lc.reachable else 'pad out of reach'})")
+            else:
+                self.handover_note = f"terminal phase to the pad (no LCvx landing plan: {lc.last_message})"
+        return ctl.tick_terminal(s)
+
+    def summary(self) -> dict:
+        return {**self.planner.summary(), "flying": self.flying, "safe_handover": self.handover_note}

@@ -9,11 +9,16 @@
 2. **guidance** (0.1 Hz, background): a re-plan request from the state of this tick (:mod:`.guidance_task`) --
    or, if this tick's sample was lost, from the last good one (the plan then starts at its time tag), unless
    that is older than the stale limit (the cycle is skipped);
-3. **telemetry** (10 Hz, foreground): one record (:mod:`.telemetry`).
+3. **telemetry** (10 Hz, foreground): one record (:mod:`.telemetry`);
+4. after the tasks, a due 3-DoF LCvx plan (:mod:`.fallback`), off the control task like a guidance solve.
 
 Defined responses to bad input (each counted in :attr:`faults`): invalid / NaN / stale sensor sample -> the last
 command is held (integrators frozen); more than ``stale_limit_ticks`` in a row -> SAFE.  Guidance failure,
-exception or rejected plan -> previous plan kept (plan store).  No plan at all -> ENTRY/SAFE fallback law.  A
+exception or rejected plan -> previous plan kept (plan store) while it is flown, else the 3-DoF LCvx fallback
+plan from the state of the rejected request, re-planned at the guidance rate until a 6-DoF plan is accepted
+(:class:`flight_sw.fallback.FallbackPlans`).  No 6-DoF plan at all -> the fallback plan from the start.  SAFE
+-> the minimum-landing-error LCvx plan, then the terminal phase at its landing point.  The engine's ignitions
+and the start confirmation: :class:`gnc.control.engine_switch.IgnitionManager` (in the controller).  A
 non-finite control output (cannot happen by construction, but checked) -> last command held.  Control overrun
 (wall-clock budget) -> counted fault.  No exception escapes :meth:`step`.
 """
@@ -27,6 +32,7 @@ from typing import Callable
 import numpy as np
 
 from flight_sw import telemetry as tm
+from flight_sw.fallback import FallbackPlans
 from flight_sw.guidance_task import GuidanceWorker
 from flight_sw.modes import Mode, ModeManager
 from flight_sw.params import FswParams, load_fsw
@@ -67,6 +73,7 @@ class FlightSoftware:
         self.controller.warm_up()
         self.store = PlanStore(self.problem, p.acceptance, capacity=max(64, self.problem.K))
         self.worker = GuidanceWorker(solver, g, sp.guidance_budget_s, self.store, clock)
+        self.fallback = FallbackPlans(self.problem, max(64, self.problem.K), clock, p.modes.plan_grace_s)
         self._fallback_solver = fallback_solver     # built on first need (initial plan rejected) if None
         self.fallback_requests = 0
         self.guidance_from_last_good = 0              # requests made from the last good sample (this one lost)
@@ -121,8 +128,13 @@ class FlightSoftware:
                 info = fb
         self.store.poll(self.t_s)
         if info is not None and not info.accepted:
-            # no plan before the burn: the defined response is the safe law from the first tick
-            self.modes.to(self.t_s, Mode.SAFE, f"initial plan rejected ({info.reason})")
+            # no 6-DoF plan before the burn: the 3-DoF fallback plan, or without one the safe landing
+            lc = self.fallback.planner
+            if lc.plan(self.t_s, self._good[S_X:S_X_END], "fuel"):
+                self.events.append({"t_s": self.t_s, "event": "fallback-lcvx", "message": info.reason})
+            else:
+                self.modes.to(self.t_s, Mode.SAFE, f"initial plan rejected ({info.reason}); no fallback plan "
+                                                   f"({lc.last_message})")
 
     def _fallback_request(self, x_now):
         """The initial request solved again by the backup case (``guidance.fallback_case``), off the flight
@@ -178,6 +190,14 @@ class FlightSoftware:
         task = self.scheduler.tasks[0]
         if task.last_s > task.budget_s:
             self.faults["control-overrun"] += 1
+        if self.fallback.due and self._have_good and self._bad_run == 0:
+            try:                              # off the control task, like a guidance solve
+                ev = self.fallback.run_due(self._good, self.controller.ref)
+            except Exception as exc:          # noqa: BLE001 -- no exception escapes the flight software
+                self.faults[f"fallback-error: {type(exc).__name__}"] += 1
+                ev = None
+            if ev is not None:
+                self.events.append(ev)
         return self._cmd_obj
 
     # ------------------------------------------------------------------ sensor intake
@@ -220,18 +240,26 @@ class FlightSoftware:
         t = self.scheduler.time_of(tick)
         ok = self._intake(self._input, t)
         self._bad_run = 0 if ok else self._bad_run + 1
+        fb = self.fallback
         if self.store.poll(t):
+            fb.note_activated()
             self.events.append({"t_s": t, "event": "plan-activated", "request_t_s": self.store.active_info.request_t_s})
         ctl = self.controller
         s = self._good
         sensors_ok = self._bad_run <= self.params.sensors.stale_limit_ticks and self._have_good
         h = s[S_R]
-        plan_lost = self.store.has_plan and t > self.store.active.t_end_s + self.params.modes.plan_grace_s
+        table = fb.in_force(t, self.store)
+        had_plan = self.store.has_plan or fb.planner.has_plan
+        before = self.modes.mode
         mode = self.modes.update(
-            t, altitude_m=h, sensors_ok=sensors_ok, has_plan=self.store.has_plan, plan_lost=plan_lost,
+            t, altitude_m=h, sensors_ok=sensors_ok, has_plan=had_plan, plan_lost=had_plan and table is None,
             ignite=ok and ctl.terminal_entry(s),
             touchdown=self._landed(ok, s),
             entry_timed_out=t >= self.params.guidance.entry_timeout_s)
+        if mode == Mode.SAFE and before != Mode.SAFE and not ctl.off_pad:
+            fb.request_safe()                # safe mode's defined landing, planned just after this tick
+        if ok:
+            ctl.ignition.confirm(t, s[S_M])  # a failed start is seen in the measured mass
         cmd = self._cmd
         if not ok:
             if mode == Mode.SAFE or not self._have_good:
@@ -240,7 +268,7 @@ class FlightSoftware:
         else:
             if mode == Mode.POWERED_DESCENT:
                 ctl.fins = True
-                out = ctl.tick_plan(s, self.store.active)
+                out = ctl.tick_plan(s, table)
             elif mode == Mode.TERMINAL or (mode == Mode.SAFE and ctl.off_pad):
                 out = ctl.tick_terminal(s)
                 if mode == Mode.TERMINAL and ctl.off_pad:      # the defined response to a pad out of reach
@@ -248,7 +276,10 @@ class FlightSoftware:
             elif mode == Mode.TOUCHDOWN:
                 out = None
                 cmd[:] = 0.0
-            else:                            # ENTRY and SAFE: kill the velocity down to the safe descent speed
+                ctl.ignition.note_off(t)
+            elif mode == Mode.SAFE:          # the LCvx landing plan, then the terminal phase
+                out = fb.safe_tick(t, s, ctl)
+            else:                            # ENTRY (waiting for a plan): slow down towards a safe descent
                 ctl.fins = True
                 out = ctl.tick_vector(s, self._safe_thrust(s))
             if out is not None:
@@ -287,6 +318,10 @@ class FlightSoftware:
         return a
 
     def _guidance_task(self, tick: int) -> None:
+        if self.modes.mode == Mode.SAFE and self._have_good and not (self.controller.off_pad or
+                                                                    self.fallback.handed_over):
+            self.fallback.request_safe()     # the safe landing re-planned at the guidance rate
+            return
         if self.modes.mode not in (Mode.ENTRY, Mode.POWERED_DESCENT) or not self._have_good:
             return
         t = self.scheduler.time_of(tick)
@@ -308,6 +343,8 @@ class FlightSoftware:
             return
         self.events.append({"t_s": info.request_t_s, "event": "plan-accepted" if info.accepted else "plan-rejected",
                             "reason": info.reason, "status": info.status, "latency_s": info.latency_s})
+        if not info.accepted and self.modes.mode in (Mode.ENTRY, Mode.POWERED_DESCENT):
+            self.fallback.note_rejected()    # the 3-DoF plan from this state, if the kept plan is not flown
 
     def _telemetry_task(self, tick: int) -> None:
         t = self.scheduler.time_of(tick)
@@ -359,6 +396,8 @@ class FlightSoftware:
             "transitions": self.modes.log(),
             "guidance_requests": self.worker.requests,
             "guidance_fallback_requests": self.fallback_requests,
+            "lcvx": self.fallback.summary(),
+            "engine": self.controller.ignition.summary(),
             "guidance_from_last_good_sample": self.guidance_from_last_good,
             "guidance_updates": self.store.activated,
             "guidance_accepted": self.store.accepted,

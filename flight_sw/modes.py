@@ -3,15 +3,18 @@
 =================  ===========================================================================================
 mode               behaviour (flight_sw.fsw)
 =================  ===========================================================================================
-ENTRY              waiting for the first accepted plan: the safe law below
-POWERED_DESCENT    following the stored plan (gnc.control: lookup, PID, allocation); re-plans every 10 s
+ENTRY              waiting for the first plan: retro-thrust along ``g e1 + k (v_safe - v)`` (body aligned with
+                   the flow, engine first)
+POWERED_DESCENT    following the plan in force (gnc.control: lookup, PID, allocation): the stored 6-DoF plan,
+                   or the 3-DoF LCvx fallback plan (flight_sw.fallback); re-plans every 10 s
 TERMINAL           terminal burn below 1 km, TVC only (gnc.control.terminal); no more re-plans
 TOUCHDOWN          landed (at rest near the pad, confirmed): engine off, actuators centred (latched)
-SAFE               defined fault response (latched): retro-thrust along ``g e1 + k (v_safe - v)`` (body
-                   aligned with the flow, engine first), slowing to a vertical descent at the safe speed; with
-                   no valid sensor data the last thrust is held and the actuators centred.  Entered from
-                   TERMINAL when the pad is out of reach: the terminal burn then lands softly at the
-                   reachable point ahead (off-pad landing, gnc.control.terminal) and the reason gives the numbers
+SAFE               defined fault response (latched), a defined landing: the minimum-landing-error LCvx plan
+                   (the pad, or the nearest reachable point; re-planned every 10 s; it never climbs) down to
+                   the terminal altitude, then the terminal phase to its landing point; with no valid sensor
+                   data the last thrust is held and the actuators centred.  Entered from TERMINAL when the pad
+                   is out of reach: the terminal burn then lands softly at the reachable point ahead (off-pad
+                   landing, gnc.control.terminal) and the reason gives the numbers
 =================  ===========================================================================================
 
 Transitions (checked every control tick, in this order): touchdown from any mode; SAFE is latched; sensor data

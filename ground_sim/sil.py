@@ -252,6 +252,11 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
         "transitions": fs["transitions"],
         "landed_detected_after_s": landed_after_s,
         "plant_clip_counts": ps.get("clip_counts", dict(plant.clip_counts)),
+        "engine_ignitions": ps["engine_ignitions"],          # the truth engine's attempts, the lit start included
+        "engine_failed_starts": ps["engine_failed_starts"],
+        "engine_refused": ps["engine_refused"],
+        "lcvx_plans": fs["lcvx"]["accepted"],
+        "flying": fs["lcvx"]["flying"],
         "wall_time_s": time.perf_counter() - wall0,
     }
     return SilResult(summary, fsw, plant, np.array(truth))

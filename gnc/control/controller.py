@@ -28,9 +28,9 @@ and is clamped; when the current authority ``(l T sin(delta_max) + |E_fin| delta
 ``Kp s^2, Ki s^3, Kd s``, as a low-thrust, low-Q flight needs); a roll damper ``M_x = -k J_A omega_x`` on the
 fins; the aero moment of the on-board spherical model (Eq. 15) cancelled as a feedforward; then
 :func:`gnc.control.allocation.allocate`.  The engine demand is the vacuum thrust ``T_net + A_e P_amb(h)``
-(Eq. 1's back-pressure term, :mod:`gnc.interfaces`), or 0 (engine off, no TVC authority: the fins alone) for a
-net demand under ``allocation.engine_off_below_floor`` of the deep-throttle floor's net thrust
-``T_vac_min - A_e P_amb(h)`` -- the plans' ``T ~ 0`` coasts, which the lit engine cannot fly.
+(Eq. 1's back-pressure term, :mod:`gnc.interfaces`), at least the deep-throttle floor while lit, or 0 (engine
+off, no TVC authority: the fins alone) -- lit or off as :class:`gnc.control.engine_switch.IgnitionManager`
+decides each tick (hysteresis, minimum burn and coast, the ignition budget, the plan's coasts ahead).
 """
 from __future__ import annotations
 
@@ -42,21 +42,22 @@ from numba import njit
 from gnc.config import Environment, Vehicle
 from gnc.control import allocation as al
 from gnc.control.demand import hold_demand, plan_demand, vector_demand
+from gnc.control.engine_switch import IgnitionManager, floor_net_n, planned_coast_s
 from gnc.control.law_stages import (aero_moment_feedforward, attitude_error, gain_lookup, mass_properties,
                                     pitch_yaw_authority, prefilter_direction, scheduled_gains, thrust_magnitude,
                                     tilt_cone, update_integrators)
 from gnc.control.layout import (CMD_TVAC, CP_AERO_FF, CP_AMAX, CP_CAX, CP_COS_TILT, CP_DIR_RATE, CP_EREF,
-                                CP_FIN_R, CP_FIN_S, CP_FIN_X, CP_ILIM, CP_KR, CP_KROLL, CP_KV, CP_OFF_FRAC,
+                                CP_FIN_R, CP_FIN_S, CP_FIN_X, CP_ILIM, CP_KR, CP_KROLL, CP_KV,
                                 CP_SMIN, CP_TAN_TRACK, CP_TMAX, CP_TMIN, CP_TRACK, CP_TVMIN, CP_WERR, DM_BLEND,
-                                DM_DFB, DM_MODE, DM_TI, DM_WREF, MEM_G, MEM_INIT, MEM_IY, MEM_IZ, MEM_PREV,
+                                DM_DFB, DM_LIT, DM_MODE, DM_TI, DM_WREF, MEM_G, MEM_INIT, MEM_IY, MEM_IZ, MEM_PREV,
                                 MODE_PLAN, MODE_THRUST, NCMD, NCP, NDM, NMEM, NRF, NTL, S_M, S_Q, S_R, S_T, S_V,
                                 S_VALID, S_W, T_ALLOC, T_D, T_EFIN, T_EY, T_EZ, T_FLAGS, T_IY, T_IZ, T_KP, T_MA,
                                 T_MACH, T_MC, T_PRIM, T_PS, T_PSR, T_Q, T_TCMD, T_TH, T_THR, T_TILT, T_TREF,
                                 T_TVAC, TEL_NAMES)
 from gnc.control.params import Control, GainTable
 from gnc.control.reference import PlanTable, blended_direction, ref_sample
-from gnc.control.terminal import (PHASE_BURN, PHASE_COAST, divert_time, off_pad_site, terminal_demand,
-                                  terminal_params)
+from gnc.control.terminal import (PHASE_BURN, PHASE_COAST, divert_time, off_pad_site, required_deceleration,
+                                  terminal_demand, terminal_params)
 from gnc.frames import dcm_IB_elements
 from gnc.interfaces import SensorData
 from gnc.models.atmosphere import atmosphere_state
@@ -92,7 +93,7 @@ def control_law(sens, dm, p, cp, h_pts, G, mach_tab, cn_tab, lim, mem, dt, out, 
     dx, dy, dz = blended_direction(dm[DM_MODE] == MODE_THRUST, dm[DM_TI], dm[DM_TI + 1], dm[DM_TI + 2], Tn,
                                    dm[DM_BLEND], dm[DM_DFB], dm[DM_DFB + 1], dm[DM_DFB + 2], 1.0, 0.0, 0.0)
     dx, dy, dz = tilt_cone(dx, dy, dz, cp[CP_COS_TILT])
-    dx, dy, dz = prefilter_direction(dx, dy, dz, mem, min(cp[CP_DIR_RATE], 0.5 * a_max) * dt)
+    dx, dy, dz = prefilter_direction(dx, dy, dz, mem, min(cp[CP_DIR_RATE], 0.5 * a_max) * dt, c[0], c[3], c[6])
     e_pitch, e_yaw = attitude_error(c, dx, dy, dz)
     # ---- reference rate in body axes, clipped rate errors
     wr = dm[DM_WREF:DM_WREF + 3]
@@ -174,7 +175,6 @@ class Controller:
         cp[CP_TMIN] = vehicle.engine.thrust_min_n
         cp[CP_TMAX] = vehicle.engine.thrust_max_n
         cp[CP_TVMIN] = vehicle.engine.thrust_vac_min_n
-        cp[CP_OFF_FRAC] = c.allocation.engine_off_below_floor
         cp[CP_FIN_X], cp[CP_FIN_R], cp[CP_FIN_S] = c.fins.station_m, c.fins.radial_arm_m, c.fins.area_m2
         cp[CP_CAX] = vehicle.aero.c_ax
         cp[CP_TAN_TRACK] = math.tan(math.radians(c.tracking.max_angle_deg))
@@ -211,6 +211,11 @@ class Controller:
         self._site_sens = np.zeros(SensorData.SIZE)
         self.site_yz_m = np.zeros(2)
         self.off_pad, self.off_pad_reason, self._unreach_s = False, "", 0.0
+        # the engine: lit or off each tick (the flight software's own count of ignitions)
+        eng = vehicle.engine
+        self.ignition = IgnitionManager(c.engine, floor_flow_kg_s=eng.thrust_vac_min_n / (eng.isp_s * env.g0_m_s2))
+        self._atm = (int(self.p[P_ATM]), float(self.p[P_RHO0]), float(self.p[P_P0]), float(self.p[P_HSCALE]))
+        self._coast_ahead_s, self._may_shut_down = 0.0, False
 
     # actuator groups
     @property
@@ -252,6 +257,7 @@ class Controller:
         self.tick_vector(s, np.array([1.0e5, 0.0, 0.0]))
         self.terminal_entry(s)
         self.reset()
+        self.ignition.reset()
 
     def reset_integrators(self) -> None:
         self.mem[MEM_IY] = 0.0
@@ -267,7 +273,14 @@ class Controller:
         """One tick following the stored plan at the sensor time ``sens[0]``."""
         ref_sample(sens[S_T], table.t_s, table.X, table.U, table.n, self.blend_n, self.mode, self.ref)
         plan_demand(sens, self.ref, self.cp, self.mode, self.blend_n, self.demand)
-        return self.tick_demand(sens)
+        # the plan's coast ahead: a shutdown only for a coast the engine can fly (gnc.control.engine_switch)
+        self._coast_ahead_s = planned_coast_s(sens[S_T], table.t_s, table.X, table.U, table.n,
+                                              self.control.engine.on_fraction, self.cp[CP_TVMIN], self.p[P_AE],
+                                              *self._atm)
+        self._may_shut_down = True
+        out = self.tick_demand(sens)
+        self._coast_ahead_s, self._may_shut_down = 0.0, False
+        return out
 
     def tick_terminal(self, sens: np.ndarray) -> np.ndarray:
         """One tick of the terminal phase (:mod:`gnc.control.terminal`): coast (fins on), then the burn and
@@ -316,13 +329,31 @@ class Controller:
             f"{math.hypot(self.site_yz_m[0], self.site_yz_m[1]):.0f} m from the pad")
 
     def terminal_entry(self, sens: np.ndarray) -> bool:
-        """Whether the terminal phase should start now (below ``altitude_m`` once within ``lateral_max_m`` of
-        the pad, at the latest at ``altitude_min_m``)."""
+        """Whether the terminal phase should start now: below ``altitude_m`` once within ``lateral_max_m`` of
+        the pad *and* from a state it can land from (:meth:`terminal_landable`) -- else the plan flies lower --,
+        at the latest at ``altitude_min_m``."""
         t = self.control.terminal
         h = sens[S_R]
         if not t.enabled or h > t.altitude_m:
             return False
-        return h <= t.altitude_min_m or math.hypot(sens[S_R + 1], sens[S_R + 2]) <= t.lateral_max_m
+        if h <= t.altitude_min_m:
+            return True
+        return math.hypot(sens[S_R + 1], sens[S_R + 2]) <= t.lateral_max_m and self.terminal_landable(sens)
+
+    def terminal_landable(self, sens: np.ndarray) -> bool:
+        """Whether the terminal phase can land from this state: its burn stops the fall within its share of the
+        thrust (``m a_req <= thrust_fraction T_max``, :func:`required_deceleration`: speed and altitude) and the
+        fastest divert (:func:`divert_time`: lateral offset and speed) comes to rest within ``off_pad_miss_m``
+        of the pad in the burn's time to go (tests/unit/gnc/control/test_control_terminal.py)."""
+        t = self.control.terminal
+        h, vx = sens[S_R], sens[S_V]
+        if sens[S_M] * required_deceleration(h, vx, self.tp) > t.thrust_fraction * self.vehicle.engine.thrust_max_n:
+            return False
+        hp, V = h - t.final_altitude_m, -vx
+        t_go = 2.0 * hp / (V + t.touchdown_speed_m_s) if hp > 0.0 and V + t.touchdown_speed_m_s > 1e-6 else 0.0
+        need = divert_time(sens[S_R + 1], sens[S_R + 2], sens[S_V + 1], sens[S_V + 2], t.lateral_accel_max_m_s2,
+                           t.off_pad_miss_m)
+        return need <= t_go
 
     def tick_hold(self, sens: np.ndarray, T_net: float) -> np.ndarray:
         """One tick holding the body vertical with net thrust ``T_net`` (entry / safe modes)."""
@@ -330,7 +361,13 @@ class Controller:
         return self.tick_demand(sens)
 
     def tick_demand(self, sens: np.ndarray) -> np.ndarray:
-        """One tick for the demand already written into :attr:`demand` (stage B)."""
+        """One tick for the demand already written into :attr:`demand`: the engine switch's decision
+        (``DM_LIT``), then stage B."""
+        d = self.demand
+        Tn = math.sqrt(d[DM_TI] * d[DM_TI] + d[DM_TI + 1] * d[DM_TI + 1] + d[DM_TI + 2] * d[DM_TI + 2])
+        floor = floor_net_n(sens[S_R], self.cp[CP_TVMIN], self.p[P_AE], *self._atm)
+        d[DM_LIT] = 1.0 if self.ignition.decide(sens[S_T], Tn, floor, self._coast_ahead_s, self._may_shut_down) \
+            else 0.0
         control_law(sens, self.demand, self.p, self.cp, self.h_pts, self.G, self.mach_tab, self.cn_tab, self.lim,
                     self.mem, self.dt_s, self.out, self.tel)
         return self.out

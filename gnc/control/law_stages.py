@@ -9,8 +9,8 @@ import math
 from numba import njit
 
 from gnc.control import allocation as al
-from gnc.control.layout import (CP_AERO_FF, CP_CAX, CP_EREF, CP_OFF_FRAC, CP_SMIN, CP_TMAX, CP_TMIN, CP_TVMIN,
-                                DM_MODE, DM_TBFF, DM_TI, MEM_D, MEM_INIT, MEM_IY, MEM_IZ, MODE_THRUST)
+from gnc.control.layout import (CP_AERO_FF, CP_CAX, CP_EREF, CP_SMIN, CP_TMAX, CP_TMIN, CP_TVMIN,
+                                DM_LIT, DM_MODE, DM_TBFF, DM_TI, MEM_D, MEM_INIT, MEM_IY, MEM_IZ, MODE_THRUST)
 from gnc.models.dynamics import P_DJA_DM, P_DJN_DM, P_DXCG_DM, P_JA_DRY, P_JN_DRY, P_MDRY, P_SREF, P_XCG_DRY, P_XCP
 
 __all__ = ["gain_lookup", "mass_properties", "thrust_magnitude", "pitch_yaw_authority", "tilt_cone",
@@ -48,16 +48,17 @@ def mass_properties(m, p):
 
 @njit(cache=True)
 def thrust_magnitude(dm, cp, P_amb, A_e):
-    """``(|T_I| demanded, T_net flown, engine_off)``: the demand clipped to the engine's range, or 0 (engine
-    off) for a demand under ``CP_OFF_FRAC`` of the deep-throttle floor's net thrust ``T_vac,min - A_e P``
-    (the lit engine cannot fly the plans' ``T ~ 0`` coasts: the plant would raise them to the floor)."""
+    """``(|T_I| demanded, T_net flown, engine_off)``: off (``dm[DM_LIT] = 0``, the engine switch's decision,
+    :mod:`gnc.control.engine_switch`) flies 0; lit flies the demand clipped to the engine's range and raised to
+    the deep-throttle floor's net thrust ``T_vac,min - A_e P`` (what the lit engine delivers anyway: the
+    allocation then knows the TVC authority it has)."""
     tx, ty, tz = dm[DM_TI], dm[DM_TI + 1], dm[DM_TI + 2]
     Tn = math.sqrt(tx * tx + ty * ty + tz * tz)
-    T_net = min(max(Tn, cp[CP_TMIN]), cp[CP_TMAX])
-    engine_off = cp[CP_OFF_FRAC] > 0.0 and Tn < cp[CP_OFF_FRAC] * (cp[CP_TVMIN] - A_e * P_amb)
+    engine_off = dm[DM_LIT] < 0.5
     if engine_off:
-        T_net = 0.0
-    return Tn, T_net, engine_off
+        return Tn, 0.0, True
+    T_net = min(max(Tn, cp[CP_TMIN], cp[CP_TVMIN] - A_e * P_amb), cp[CP_TMAX])
+    return Tn, T_net, False
 
 
 @njit(cache=True)
@@ -81,10 +82,16 @@ def tilt_cone(dx, dy, dz, cos_tilt):
 
 
 @njit(cache=True)
-def prefilter_direction(dx, dy, dz, mem, smax):
+def prefilter_direction(dx, dy, dz, mem, smax, bx, by, bz):
     """Reference prefilter: the ``x_B`` reference turns from the previous one (``mem[MEM_D]``) towards ``d`` by
     at most ``smax`` rad this tick (no steps into the PID, no slews the actuators cannot follow); the result is
-    remembered."""
+    remembered.  On the first tick (``mem[MEM_INIT] = 0``) the previous reference is the body axis ``b`` itself:
+    a plan whose direction is far from the attitude (a 3-DoF plan: 46 deg off at a 12 km cross-range start) is
+    turned into, never stepped into (the step drove 50 deg/s rates within 0.6 s;
+    tests/unit/gnc/control/test_control_pid.py)."""
+    if mem[MEM_INIT] < 0.5:
+        mem[MEM_D], mem[MEM_D + 1], mem[MEM_D + 2] = bx, by, bz
+        mem[MEM_INIT] = 1.0
     if mem[MEM_INIT] > 0.5:
         px, py, pz = mem[MEM_D], mem[MEM_D + 1], mem[MEM_D + 2]
         cdot = min(1.0, max(-1.0, px * dx + py * dy + pz * dz))

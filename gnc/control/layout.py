@@ -16,7 +16,7 @@ from __future__ import annotations
 from gnc.interfaces import SensorData
 
 __all__ = ["sensor_offsets", "S_T", "S_M", "S_R", "S_V", "S_Q", "S_W", "S_VALID", "S_X", "S_X_END",
-           "NDM", "DM_TI", "DM_DFB", "DM_WREF", "DM_MODE", "DM_BLEND", "DM_TBFF",
+           "NDM", "DM_TI", "DM_DFB", "DM_WREF", "DM_MODE", "DM_BLEND", "DM_TBFF", "DM_LIT",
            "NCP", "NCMD", "CMD_TVAC", "CMD_GY", "CMD_GZ", "CMD_FIN", "CMD_ACT",
            "TEL_NAMES", "NTL", "tel_index", "NMEM", "NRF", "MODE_THRUST", "MODE_PLAN"]
 
@@ -49,14 +49,15 @@ DM_WREF = 6      # reference angular velocity in I (rad/s), 3
 DM_MODE = 9      # MODE_THRUST (0) | MODE_PLAN (1)
 DM_BLEND = 10    # |T| below which the direction fades into DM_DFB (N)
 DM_TBFF = 11     # wanted thrust in the reference body frame (N), 3: gimbal feedforward of the "plan" mode
-NDM = 14
+DM_LIT = 14      # engine lit (1.0) or off (0.0) this tick (gnc.control.engine_switch.IgnitionManager)
+NDM = 15
 
 MODE_THRUST, MODE_PLAN = 0, 1   # attitude reference: along the thrust | the plan's x_B
 
 # ---------------------------------------------------------------------------------------------- control parameters
 (CP_KR, CP_KV, CP_AMAX, CP_TRACK, CP_ILIM, CP_AERO_FF, CP_KROLL, CP_WERR, CP_COS_TILT, CP_TMIN, CP_TMAX,
- CP_FIN_X, CP_FIN_R, CP_FIN_S, CP_CAX, CP_TAN_TRACK, CP_DIR_RATE, CP_EREF, CP_SMIN, CP_TVMIN, CP_OFF_FRAC,
- NCP) = range(22)
+ CP_FIN_X, CP_FIN_R, CP_FIN_S, CP_CAX, CP_TAN_TRACK, CP_DIR_RATE, CP_EREF, CP_SMIN, CP_TVMIN,
+ NCP) = range(21)
 
 # ---------------------------------------------------------------------------------------------- actuator demand
 CMD_TVAC = 0     # vacuum thrust (N, 0 = engine off)

@@ -14,12 +14,13 @@ shipped file's value (tests/unit/gnc/test_control_params.py).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from gnc.config import data_path, load_table, require
+from gnc.control.engine_switch import EngineLimits
 
 __all__ = ["Reference", "Tracking", "Pid", "Allocation", "FinModel", "Design", "Terminal", "Control",
            "GainTable", "load_control", "load_gains", "control_path", "gains_path"]
@@ -88,9 +89,6 @@ class Allocation:
     fin_rate_limit_deg_s: float = 70.0
     roll_fin_share_deg: float = 5.0          # fin deflection reserved for the roll damper
     moment_tolerance: float = 0.02           # |M_achieved - M_cmd| > tol |M_cmd| (+ 1 N m) is "unmet"
-    # engine off (0 demand) when the wanted net thrust is under this fraction of the deep-throttle floor's
-    # net thrust (vehicle.engine.thrust_vac_min_n - A_e P_amb); 0 = never (the plant raises it to the floor)
-    engine_off_below_floor: float = 0.5
 
     def validate(self):
         require(self.tvc_thrust_threshold_n >= 0, "tvc_thrust_threshold_n: must be >= 0")
@@ -99,7 +97,6 @@ class Allocation:
         require(self.gimbal_rate_limit_deg_s > 0 and self.fin_rate_limit_deg_s > 0, "rate limits: must be > 0")
         require(0 <= self.roll_fin_share_deg <= self.fin_limit_deg, "roll_fin_share_deg: must be in [0, fin_limit]")
         require(self.moment_tolerance >= 0, "moment_tolerance: must be >= 0")
-        require(0 <= self.engine_off_below_floor <= 1, "engine_off_below_floor: must be in [0, 1]")
 
 
 @dataclass(frozen=True)
@@ -219,6 +216,7 @@ class Control:
     fins: FinModel
     design: Design
     terminal: Terminal
+    engine: EngineLimits = field(default_factory=EngineLimits)   # switching (gnc.control.engine_switch)
     gains_file: str = "gains.toml"     # relative to gnc/control/data unless absolute
 
 

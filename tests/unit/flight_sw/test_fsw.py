@@ -64,13 +64,30 @@ def test_failing_guidance_keeps_the_previous_plan():
     assert f.mode == Mode.POWERED_DESCENT
 
 
-def test_no_initial_plan_is_safe_from_the_first_tick():
+def test_no_initial_6dof_plan_flies_the_lcvx_fallback_from_the_first_tick():
+    f, g, clk = make(script=["raise"])
+    g.default = "raise"
+    cmds = fly(f, 700)
+    assert f.mode == Mode.POWERED_DESCENT and f.fallback.flying == "lcvx" and f.fallback_requests == 1
+    assert [e for e in f.events if e["event"] == "fallback-lcvx"][0]["t_s"] == 0.0
+    assert f.fallback.planner.table.t0_s == 0.0 and cmds[-1].thrust_n > 0
+
+
+def test_no_plan_at_all_is_safe_from_the_first_tick(monkeypatch):
+    import flight_sw.fallback as fb
+    from gnc.guidance.lcvx import LcvxSolution
+    def no_plan(prob, objective="fuel", **kw):
+        e = np.zeros((0, 3))
+        return LcvxSolution("infeasible", "no feasible final time", objective, np.zeros(0), e, e, np.zeros(0), e,
+                            np.zeros(0))
+    monkeypatch.setattr(fb, "solve_lcvx", no_plan)
     f, g, clk = make(script=["raise"])
     g.default = "raise"
     cmds = fly(f, 700)
     assert f.mode == Mode.SAFE and "initial plan rejected" in f.modes.safe_reason
-    assert "fallback" in f.modes.safe_reason and f.fallback_requests == 1
-    assert cmds[-1].thrust_n > 0                             # safe law still flies the vehicle
+    assert "no fallback plan (no feasible final time)" in f.modes.safe_reason and f.fallback_requests == 1
+    assert f.fallback.planner.failures["infeasible"] >= 2      # the fuel plan, then safe mode's landing plan
+    assert cmds[-1].thrust_n > 0                             # the terminal phase still flies the vehicle
 
 
 def test_a_rejected_initial_plan_is_solved_again_by_the_backup_case():
@@ -83,10 +100,10 @@ def test_a_rejected_initial_plan_is_solved_again_by_the_backup_case():
     assert len(g.calls) >= 2 and g.calls[-1].warm and f.fallback_requests == 1
 
 
-def test_without_a_backup_case_a_rejected_initial_plan_is_safe():
+def test_without_a_backup_case_a_rejected_initial_plan_flies_the_lcvx_fallback():
     f, g, clk = make(script=["not-converged"], fallback="ok", params=fsw_params(fallback_case=""))
     fly(f, 1)
-    assert f.mode == Mode.SAFE and f.fallback_requests == 0
+    assert f.mode == Mode.POWERED_DESCENT and f.fallback.flying == "lcvx" and f.fallback_requests == 0
 
 
 def test_entry_timeout_without_a_plan_goes_safe():

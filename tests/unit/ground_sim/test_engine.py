@@ -40,6 +40,11 @@ def _thrust_trace(pl: Plant, cmd: ActuatorCommand, seconds: float):
     return np.array(out)
 
 
+def test_shipped_engine_is_the_issue_s():
+    e = make_cfg().engine
+    assert e.ignitions_max == 3 and e.min_burn_s == 2.0 and e.min_coast_s == 2.0
+
+
 def test_start_transient_rises_with_its_time_constant_then_the_throttle_lag():
     pl = _plant(lit=False)
     e, th = pl.config.engine, pl.config.actuators.throttle

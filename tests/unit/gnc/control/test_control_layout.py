@@ -74,7 +74,8 @@ def test_tel_index_refuses_a_vector_that_is_not_consecutive():
 
 def test_memory_and_demand_slots_do_not_overlap():
     mem = sorted([(L.MEM_IY, 1), (L.MEM_IZ, 1), (L.MEM_PREV, 6), (L.MEM_INIT, 1), (L.MEM_G, 6), (L.MEM_D, 3)])
-    dm = sorted([(L.DM_TI, 3), (L.DM_DFB, 3), (L.DM_WREF, 3), (L.DM_MODE, 1), (L.DM_BLEND, 1), (L.DM_TBFF, 3)])
+    dm = sorted([(L.DM_TI, 3), (L.DM_DFB, 3), (L.DM_WREF, 3), (L.DM_MODE, 1), (L.DM_BLEND, 1), (L.DM_TBFF, 3),
+                 (L.DM_LIT, 1)])
     for slots, n in ((mem, L.NMEM), (dm, L.NDM)):
         ends = [a + k for a, k in slots]
         assert all(ends[i] <= slots[i + 1][0] for i in range(len(slots) - 1)) and ends[-1] == n

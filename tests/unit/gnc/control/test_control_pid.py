@@ -120,7 +120,10 @@ def test_error_sign_gives_restoring_moment():
     ctl = Controller(VEH, ENV, CTL, GAINS, 0.01)
     # body rotated +5 deg about +y_B from vertical: the reference (vertical) needs a negative pitch rotation
     s = sensor(q=quat_from_axis_angle([0, 1, 0], math.radians(5.0)))
-    ctl.tick_hold(s, 400e3)
+    ctl.tick_hold(s, 400e3)               # the first tick's reference starts at the body axis (prefilter) ...
+    assert -math.radians(5.0) < ctl.tel[TEL["err_pitch"]] < 0.0
+    for _ in range(100):                  # ... and reaches the vertical within 0.25 s at 20 deg/s
+        ctl.tick_hold(s, 400e3)
     assert ctl.tel[TEL["err_pitch"]] == pytest.approx(-math.radians(5.0), rel=1e-9)
     assert ctl.tel[TEL["My_cmd"]] < 0 and ctl.out[1] < 0       # negative gimbal_y -> negative pitch moment
 
@@ -139,8 +142,11 @@ def test_anti_windup_freezes_integrator_while_saturated():
     s = sensor(q=quat_from_axis_angle([0, 1, 0], math.radians(30.0)))   # far beyond the authority at 50 kN
     for _ in range(300):
         ctl.tick_hold(s, 50e3)                                          # attitude frozen: error persists
-    assert ctl.tel[TEL["sat_flags"]] != 0
-    assert ctl.tel[TEL["int_pitch"]] == 0.0
+    i_sat = ctl.tel[TEL["int_pitch"]]                  # (what accrued while the prefilter turned the reference)
+    for _ in range(200):
+        ctl.tick_hold(s, 50e3)
+        assert ctl.tel[TEL["sat_flags"]] != 0
+    assert ctl.tel[TEL["int_pitch"]] == i_sat                           # frozen while saturated
     # an unsaturated small error integrates
     ctl.reset()
     s = sensor(q=quat_from_axis_angle([0, 1, 0], math.radians(0.01)))
@@ -192,21 +198,41 @@ def test_tick_allocates_nothing():
     assert a1 - a0 < 2048 and peak - a0 < 8192
 
 
-def test_engine_off_for_demands_well_under_the_throttle_floor():
-    """Under engine_off_below_floor of the floor's net thrust (T_vac_min - A_e P) the demand is 0 (engine
-    off, as the plans' T ~ 0 coasts); above it, or with the option off, the usual vacuum demand."""
+def test_the_engine_switch_decides_lit_or_off_and_lit_is_at_least_the_floor():
+    """The kernel flies the engine switch's decision (DM_LIT): off -> a 0 demand (the fins alone); lit -> the
+    demand raised to the floor's net thrust T_vac_min - A_e P (what the plant delivers), else the usual vacuum
+    demand.  Outside a plan the switch never shuts the engine down (gnc.control.engine_switch)."""
+    from gnc.control.reference import PlanTable
+    from gnc.models.dynamics import I_M, I_Q, I_R
     h = 2000.0
     P = us76(h)[1]
-    floor_net = VEH.engine.thrust_vac_min_n - VEH.engine.nozzle_exit_area_m2 * P
-    frac = CTL.allocation.engine_off_below_floor
-    assert frac > 0
+    A_e = VEH.engine.nozzle_exit_area_m2
+    floor_net = VEH.engine.thrust_vac_min_n - A_e * P
     ctl = Controller(VEH, ENV, CTL, GAINS, 0.01)
-    ctl.tick_hold(sensor(r=(h, 0, 0), v=(-200.0, 0, 0)), 0.9 * frac * floor_net)
-    assert ctl.out[0] == 0.0 and ctl.tel[TEL["T_cmd_net"]] == 0.0
-    ctl.tick_hold(sensor(r=(h, 0, 0), v=(-200.0, 0, 0)), 1.1 * frac * floor_net)
-    assert ctl.out[0] == pytest.approx(1.1 * frac * floor_net + VEH.engine.nozzle_exit_area_m2 * P, rel=1e-12)
-    import dataclasses
-    off = dataclasses.replace(CTL, allocation=dataclasses.replace(CTL.allocation, engine_off_below_floor=0.0))
-    ctl = Controller(VEH, ENV, off, GAINS, 0.01)
-    ctl.tick_hold(sensor(r=(h, 0, 0), v=(-200.0, 0, 0)), 1e3)
-    assert ctl.out[0] == pytest.approx(1e3 + VEH.engine.nozzle_exit_area_m2 * P, rel=1e-12)
+    s = sensor(r=(h, 0, 0), v=(-200.0, 0, 0))
+    ctl.tick_hold(s, 0.2 * floor_net)                          # entry / safe law: lit, at the floor
+    assert ctl.ignition.lit and ctl.out[0] == pytest.approx(floor_net + A_e * P, rel=1e-12)
+    ctl.tick_hold(s, 2.0 * floor_net)
+    assert ctl.out[0] == pytest.approx(2.0 * floor_net + A_e * P, rel=1e-12)
+    # a plan coasting (T = 0) for 20 s from t = 5 s: a shutdown once the minimum burn has passed
+    tab = PlanTable(4)
+    X = np.zeros((3, 14))
+    X[:, I_M], X[:, I_R], X[:, I_Q + 3] = 9000.0, h, 1.0
+    tab.load(0.0, np.array([0.0, 20.0, 40.0]), X, np.zeros((3, 3)))
+    s5 = sensor(t=5.0, r=(h, 0, 0), v=(0.0, 0, 0))
+    ctl.tick_plan(s5, tab)
+    assert not ctl.ignition.lit and ctl.out[0] == 0.0 and ctl.tel[TEL["T_cmd_net"]] == 0.0
+
+
+
+
+def test_the_first_tick_turns_the_reference_from_the_body_axis_not_steps_into_it():
+    """A demand 40 deg off the attitude on the very first tick (a 3-DoF plan from another attitude): the
+    prefiltered reference starts at the body axis and moves at most the prefilter's step."""
+    ctl = Controller(VEH, ENV, CTL, GAINS, 0.01)
+    s = sensor(r=(20000.0, 0, 0), v=(-300.0, 0, 0))           # x_B = x_I (identity attitude)
+    a = np.radians(40.0)
+    ctl.tick_vector(s, np.array([3e5 * np.cos(a), 3e5 * np.sin(a), 0.0]))
+    d = ctl.tel[TEL["dx"]:TEL["dx"] + 3]
+    step = np.degrees(np.arccos(np.clip(d[0], -1, 1)))
+    assert 0.0 < step <= CTL.pid.reference_rate_max_deg_s * 0.01 + 1e-9

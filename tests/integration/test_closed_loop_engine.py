@@ -1,0 +1,77 @@
+"""Closed loop with the real engine (issue 13): at most 3 ignitions, never a refused command, a failed relight
+seen and retried, the 3-DoF fallback when every 6-DoF plan is refused, and safe mode as a defined landing."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from flight_sw.params import load_fsw
+from ground_sim.sil import Fault, SilConfig, run_sil
+
+
+def _engine_ok(res):
+    """The truth engine's count and refusals, and the flight software's own count agreeing with it."""
+    ps = res.plant.summary()
+    assert ps["engine_ignitions"] <= 3
+    assert sum(ps["engine_refused"].values()) == 0, ps["engine_refused"]
+    assert res.fsw.controller.ignition.ignitions == ps["engine_ignitions"]
+    return ps
+
+
+def _climb_after(res, t0):
+    tr, cols = res.truth, list(res.truth_columns)
+    t, vx = tr[:, cols.index("t_s")], tr[:, cols.index("v_x_m_s")]
+    return float(np.max(vx[t >= t0]))
+
+
+def test_nominal_flight_lands_with_at_most_three_ignitions():
+    res = run_sil(SilConfig(fsw=load_fsw().deterministic()))
+    s = res.summary
+    assert s["ended_by"] == "touchdown" and s["final_mode"] == "touchdown", s["end_reason"]
+    assert s["lateral_error_m"] <= 10.0 and s["final_speed_m_s"] <= 2.0
+    ps = _engine_ok(res)
+    assert s["engine_ignitions"] == ps["engine_ignitions"]
+
+
+def test_failed_relight_is_seen_in_the_mass_and_retried_with_the_reserve():
+    def engine_fails_once(cfg, vehicle, initial):
+        # p = 0.5 with seed 1: the first relight attempt fails, the second lights (draws 0.11, 0.71)
+        return cfg.with_(engine=dataclasses.replace(cfg.engine, ignition_failure_probability=0.5, seed=1)), \
+            vehicle, initial
+    res = run_sil(SilConfig(fsw=load_fsw().deterministic(), perturb=engine_fails_once))
+    s, ps = res.summary, res.plant.summary()
+    assert ps["engine_failed_starts"] == 1 and res.fsw.controller.ignition.failed_starts == 1
+    assert ps["engine_ignitions"] == 3 == res.fsw.controller.ignition.ignitions
+    assert s["ended_by"] == "touchdown" and s["lateral_error_m"] <= 10.0 and s["final_speed_m_s"] <= 2.0
+
+
+@pytest.mark.slow
+def test_every_6dof_plan_refused_flies_the_lcvx_fallback_down_softly():
+    p = load_fsw().deterministic()
+    p = dataclasses.replace(p, guidance=dataclasses.replace(p.guidance, fallback_case=""))
+    res = run_sil(SilConfig(fsw=p, faults=(Fault("guidance_exception", 0.0, 1.0e3),)))
+    s = res.summary
+    assert s["guidance_updates"] == 0 and res.fsw.lcvx.accepted >= 3       # re-planned at the guidance rate
+    assert s["ended_by"] == "touchdown", s["end_reason"]
+    assert s["final_speed_m_s"] <= 3.0 and s["tilt_at_touchdown_deg"] <= 5.0
+    assert s["lateral_error_m"] <= 150.0            # a 3-DoF plan without the AoA limit: measured 68 m
+    _engine_ok(res)
+    assert _climb_after(res, 0.0) <= 0.5
+
+
+def test_safe_mode_at_altitude_is_a_soft_landing_that_never_climbs():
+    """A 1 s sensor outage at 30 s (10 km, 280 m/s): safe mode, latched.  Its defined landing is the
+    minimum-landing-error LCvx plan down to the terminal phase -- not a 5 m/s descent from altitude."""
+    res = run_sil(SilConfig(case="SCVxTime1", fsw=load_fsw().deterministic(),
+                            faults=(Fault("sensor_stale", 30.0, 31.0),)))
+    s = res.summary
+    t_safe = next(t["t_s"] for t in s["transitions"] if t["to"] == "safe")
+    assert 30.0 <= t_safe <= 31.2 and res.fsw.lcvx.objective == "landing-error"
+    assert s["ended_by"] == "touchdown", s["end_reason"]
+    assert s["final_speed_m_s"] <= 2.0 and s["tilt_at_touchdown_deg"] <= 5.0
+    assert s["lateral_error_m"] <= 20.0             # the pad is reachable: the plan's landing point is the pad
+    assert s["touchdown_time_s"] - t_safe < 80.0    # 10 km in well under 80 s: no hover down from altitude
+    assert _climb_after(res, t_safe) <= 0.5
+    _engine_ok(res)
