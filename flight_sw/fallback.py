@@ -218,6 +218,8 @@ class FallbackPlans:
         if mine and t <= lc.table.t_end_s and s[S_R] > ctl.control.terminal.altitude_m:
             ctl.fins = True
             return ctl.tick_plan(s, lc.table)
+        if not mine and self.due == "landing-error":
+            return ctl.tick_terminal(s)       # the landing plan is being made (just after this tick)
         if not self.handed_over:
             self.handed_over = True
             if mine:

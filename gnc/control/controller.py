@@ -93,7 +93,7 @@ def control_law(sens, dm, p, cp, h_pts, G, mach_tab, cn_tab, lim, mem, dt, out, 
     dx, dy, dz = blended_direction(dm[DM_MODE] == MODE_THRUST, dm[DM_TI], dm[DM_TI + 1], dm[DM_TI + 2], Tn,
                                    dm[DM_BLEND], dm[DM_DFB], dm[DM_DFB + 1], dm[DM_DFB + 2], 1.0, 0.0, 0.0)
     dx, dy, dz = tilt_cone(dx, dy, dz, cp[CP_COS_TILT])
-    dx, dy, dz = prefilter_direction(dx, dy, dz, mem, min(cp[CP_DIR_RATE], 0.5 * a_max) * dt, c[0], c[3], c[6])
+    dx, dy, dz = prefilter_direction(dx, dy, dz, mem, min(cp[CP_DIR_RATE], 0.5 * a_max) * dt)
     e_pitch, e_yaw = attitude_error(c, dx, dy, dz)
     # ---- reference rate in body axes, clipped rate errors
     wr = dm[DM_WREF:DM_WREF + 3]

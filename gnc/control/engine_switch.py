@@ -41,8 +41,8 @@ class EngineLimits:
     ignitions_max: int = 3          # attempts in all, the lit start included
     min_burn_s: float = 2.2         # the engine's 2 s plus a margin
     min_coast_s: float = 2.2
-    ignitions_reserve: int = 1      # kept for a failed start: a coast needs 1 + reserve ignitions left
-    off_fraction: float = 0.5       # shutdown below this fraction of the floor's net thrust ...
+    ignitions_reserve: int = 0      # kept for a failed start: a coast needs 1 + reserve ignitions left
+    off_fraction: float = 0.8       # shutdown below this fraction of the floor's net thrust ...
     on_fraction: float = 0.9        # ... relight above this one (hysteresis)
     coast_min_s: float = 4.0        # a planned coast shorter than this is flown lit at the floor
     relight_lead_s: float = 1.0     # relight this early before the plan's burn (start transient ~0.9 s)

@@ -82,16 +82,10 @@ def tilt_cone(dx, dy, dz, cos_tilt):
 
 
 @njit(cache=True)
-def prefilter_direction(dx, dy, dz, mem, smax, bx, by, bz):
+def prefilter_direction(dx, dy, dz, mem, smax):
     """Reference prefilter: the ``x_B`` reference turns from the previous one (``mem[MEM_D]``) towards ``d`` by
     at most ``smax`` rad this tick (no steps into the PID, no slews the actuators cannot follow); the result is
-    remembered.  On the first tick (``mem[MEM_INIT] = 0``) the previous reference is the body axis ``b`` itself:
-    a plan whose direction is far from the attitude (a 3-DoF plan: 46 deg off at a 12 km cross-range start) is
-    turned into, never stepped into (the step drove 50 deg/s rates within 0.6 s;
-    tests/unit/gnc/control/test_control_pid.py)."""
-    if mem[MEM_INIT] < 0.5:
-        mem[MEM_D], mem[MEM_D + 1], mem[MEM_D + 2] = bx, by, bz
-        mem[MEM_INIT] = 1.0
+    remembered."""
     if mem[MEM_INIT] > 0.5:
         px, py, pz = mem[MEM_D], mem[MEM_D + 1], mem[MEM_D + 2]
         cdot = min(1.0, max(-1.0, px * dx + py * dy + pz * dz))

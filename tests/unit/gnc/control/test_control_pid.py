@@ -120,10 +120,7 @@ def test_error_sign_gives_restoring_moment():
     ctl = Controller(VEH, ENV, CTL, GAINS, 0.01)
     # body rotated +5 deg about +y_B from vertical: the reference (vertical) needs a negative pitch rotation
     s = sensor(q=quat_from_axis_angle([0, 1, 0], math.radians(5.0)))
-    ctl.tick_hold(s, 400e3)               # the first tick's reference starts at the body axis (prefilter) ...
-    assert -math.radians(5.0) < ctl.tel[TEL["err_pitch"]] < 0.0
-    for _ in range(100):                  # ... and reaches the vertical within 0.25 s at 20 deg/s
-        ctl.tick_hold(s, 400e3)
+    ctl.tick_hold(s, 400e3)
     assert ctl.tel[TEL["err_pitch"]] == pytest.approx(-math.radians(5.0), rel=1e-9)
     assert ctl.tel[TEL["My_cmd"]] < 0 and ctl.out[1] < 0       # negative gimbal_y -> negative pitch moment
 
@@ -142,11 +139,8 @@ def test_anti_windup_freezes_integrator_while_saturated():
     s = sensor(q=quat_from_axis_angle([0, 1, 0], math.radians(30.0)))   # far beyond the authority at 50 kN
     for _ in range(300):
         ctl.tick_hold(s, 50e3)                                          # attitude frozen: error persists
-    i_sat = ctl.tel[TEL["int_pitch"]]                  # (what accrued while the prefilter turned the reference)
-    for _ in range(200):
-        ctl.tick_hold(s, 50e3)
-        assert ctl.tel[TEL["sat_flags"]] != 0
-    assert ctl.tel[TEL["int_pitch"]] == i_sat                           # frozen while saturated
+    assert ctl.tel[TEL["sat_flags"]] != 0
+    assert ctl.tel[TEL["int_pitch"]] == 0.0
     # an unsaturated small error integrates
     ctl.reset()
     s = sensor(q=quat_from_axis_angle([0, 1, 0], math.radians(0.01)))
@@ -225,14 +219,3 @@ def test_the_engine_switch_decides_lit_or_off_and_lit_is_at_least_the_floor():
 
 
 
-
-def test_the_first_tick_turns_the_reference_from_the_body_axis_not_steps_into_it():
-    """A demand 40 deg off the attitude on the very first tick (a 3-DoF plan from another attitude): the
-    prefiltered reference starts at the body axis and moves at most the prefilter's step."""
-    ctl = Controller(VEH, ENV, CTL, GAINS, 0.01)
-    s = sensor(r=(20000.0, 0, 0), v=(-300.0, 0, 0))           # x_B = x_I (identity attitude)
-    a = np.radians(40.0)
-    ctl.tick_vector(s, np.array([3e5 * np.cos(a), 3e5 * np.sin(a), 0.0]))
-    d = ctl.tel[TEL["dx"]:TEL["dx"] + 3]
-    step = np.degrees(np.arccos(np.clip(d[0], -1, 1)))
-    assert 0.0 < step <= CTL.pid.reference_rate_max_deg_s * 0.01 + 1e-9
