@@ -37,14 +37,15 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-__all__ = ["InterfaceError", "ActuatorCommand", "SensorData"]
+__all__ = ["InterfaceError", "ActuatorCommand", "SensorData", "finite_scalar", "finite_vector"]
 
 
 class InterfaceError(ValueError):
     """A record field is non-finite, has the wrong shape or is not physical; the message names the field."""
 
 
-def _scalar(record: str, name: str, value) -> float:
+def finite_scalar(record: str, name: str, value) -> float:
+    """``value`` as a finite float, else :class:`InterfaceError` naming ``record.name``."""
     if isinstance(value, bool):
         raise InterfaceError(f"{record}.{name}: expected a number, got {value!r}")
     try:
@@ -56,7 +57,8 @@ def _scalar(record: str, name: str, value) -> float:
     return v
 
 
-def _vector(record: str, name: str, value, n: int) -> tuple:
+def finite_vector(record: str, name: str, value, n: int) -> tuple:
+    """``value`` as a tuple of ``n`` finite floats, else :class:`InterfaceError` naming ``record.name[i]``."""
     if isinstance(value, np.ndarray):
         seq = value.reshape(-1).tolist()
     elif isinstance(value, (tuple, list)):
@@ -116,8 +118,8 @@ class ActuatorCommand:
     def __post_init__(self):
         rec = "ActuatorCommand"
         for name in ("t_s", "thrust_n", "gimbal_y_rad", "gimbal_z_rad"):
-            object.__setattr__(self, name, _scalar(rec, name, getattr(self, name)))
-        object.__setattr__(self, "fin_rad", _vector(rec, "fin_rad", self.fin_rad, 4))
+            object.__setattr__(self, name, finite_scalar(rec, name, getattr(self, name)))
+        object.__setattr__(self, "fin_rad", finite_vector(rec, "fin_rad", self.fin_rad, 4))
 
     def to_array(self, out: np.ndarray | None = None) -> np.ndarray:
         """Flat float64 array in ``LAYOUT`` order: ``[t, thrust, gimbal_y, gimbal_z, fin1..fin4]``."""
@@ -156,11 +158,11 @@ class SensorData:
     def __post_init__(self):
         rec = "SensorData"
         for name in ("t_s", "m_kg"):
-            object.__setattr__(self, name, _scalar(rec, name, getattr(self, name)))
+            object.__setattr__(self, name, finite_scalar(rec, name, getattr(self, name)))
         if self.m_kg <= 0.0:
             raise InterfaceError(f"{rec}.m_kg: must be > 0, got {self.m_kg!r}")
         for name, n in (("r_I_m", 3), ("v_I_m_s", 3), ("q_BI", 4), ("omega_B_rad_s", 3)):
-            object.__setattr__(self, name, _vector(rec, name, getattr(self, name), n))
+            object.__setattr__(self, name, finite_vector(rec, name, getattr(self, name), n))
         nq = math.sqrt(sum(c * c for c in self.q_BI))
         if abs(nq - 1.0) > self.QUAT_NORM_TOL:
             raise InterfaceError(f"{rec}.q_BI: must be a unit quaternion (norm {nq:.9g})")

@@ -32,13 +32,13 @@ from __future__ import annotations
 import binascii
 import enum
 import math
-import operator
 import struct
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from flight_sw.hil.records import AckStatus, CommandAck, CommandCode, GroundCommand, Telemetry, TelemetryFlag
 from gnc.interfaces import ActuatorCommand, InterfaceError, SensorData
 
 __all__ = [
@@ -46,7 +46,7 @@ __all__ = [
     "Telemetry", "GroundCommand", "CommandAck", "Packet", "PrimaryHeader", "Field", "PacketSpec", "SPECS",
     "SPEC_BY_RECORD", "crc16_ccitt", "encode", "encode_payload", "frame", "decode", "parse_header",
     "PacketEncoder", "render_markdown", "PACKETS_MD", "HEADER_SIZE", "TIME_TAG_SIZE", "CRC_SIZE",
-    "SEQ_MODULO", "MAX_PACKET_SIZE", "DECODE_CHECKS",
+    "SEQ_MODULO", "MAX_PACKET_SIZE", "DECODE_CHECKS", "FMT_NAMES",
 ]
 
 TM, TC = 0, 1
@@ -110,148 +110,6 @@ DECODE_CHECKS = (
 )
 
 
-# ------------------------------------------------------------------------------------------------- records
-class CommandCode(enum.IntEnum):
-    """Ground -> flight software commands."""
-    ARM = 1            # arm the flight software (allow the powered phases to start)
-    ABORT = 2          # abort: the flight software goes to its abort/safe mode
-    SET_SCENARIO = 3   # select scenario ``scenario_id`` (only before arming)
-    PING = 4           # link check: answered by a CommandAck echoing ``token`` and the ping's time tag
-
-
-class AckStatus(enum.IntEnum):
-    ACCEPTED = 0
-    REJECTED = 1       # not allowed in the current mode (e.g. SET_SCENARIO after ARM)
-    INVALID = 2        # arguments out of range (e.g. unknown scenario id)
-
-
-class TelemetryFlag(enum.IntFlag):
-    ARMED = 0x01
-    ABORTED = 0x02
-    PLAN_VALID = 0x04
-    SENSOR_STALE = 0x08
-    GUIDANCE_BUSY = 0x10
-    TOUCHDOWN = 0x20
-
-
-_U8, _U16, _U32 = (0, 0xFF), (0, 0xFFFF), (0, 0xFFFFFFFF)
-
-
-def _uint(rec: str, name: str, v, rng) -> int:
-    if isinstance(v, bool):
-        raise InterfaceError(f"{rec}.{name}: expected an integer, got {v!r}")
-    try:
-        v = operator.index(v)
-    except TypeError:
-        raise InterfaceError(f"{rec}.{name}: expected an integer, got {v!r}") from None
-    if not rng[0] <= v <= rng[1]:
-        raise InterfaceError(f"{rec}.{name}: must be in [{rng[0]}, {rng[1]}], got {v}")
-    return int(v)
-
-
-def _finite(rec: str, name: str, v) -> float:
-    if isinstance(v, bool):
-        raise InterfaceError(f"{rec}.{name}: expected a number, got {v!r}")
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise InterfaceError(f"{rec}.{name}: expected a number, got {v!r}") from None
-    if not math.isfinite(f):
-        raise InterfaceError(f"{rec}.{name}: must be finite, got {f!r}")
-    return f
-
-
-def _vec(rec: str, name: str, v, n: int) -> tuple:
-    try:
-        seq = list(v)
-    except TypeError:
-        raise InterfaceError(f"{rec}.{name}: expected {n} numbers, got {v!r}") from None
-    if len(seq) != n:
-        raise InterfaceError(f"{rec}.{name}: expected {n} values, got {len(seq)}")
-    return tuple(_finite(rec, f"{name}[{i}]", x) for i, x in enumerate(seq))
-
-
-@dataclass(frozen=True)
-class Telemetry:
-    """Flight software -> ground: one fixed-rate telemetry record (mode, counters, state, last command)."""
-    t_s: float                                   # s, flight-software time of the record
-    mode: int                                    # mode id (the flight software's mode table)
-    flags: int                                   # TelemetryFlag bits
-    scenario_id: int                             # selected scenario id
-    guidance_status: int                         # status id of the last guidance solve
-    plans_accepted: int                          # plans accepted into the plan store
-    cycle_slips: int                             # control cycles that missed their deadline
-    sensor_accepted: int                         # sensor packets accepted by the link
-    sensor_rejected: int                         # sensor datagrams rejected by the link (all reasons)
-    m_kg: float                                  # kg, last sensor mass
-    r_I_m: tuple[float, float, float]            # m, last sensor position
-    v_I_m_s: tuple[float, float, float]          # m/s, last sensor velocity
-    q_BI: tuple[float, float, float, float]      # last sensor attitude
-    omega_B_rad_s: tuple[float, float, float]    # rad/s, last sensor rate
-    thrust_n: float                              # N, last commanded vacuum thrust
-    gimbal_y_rad: float
-    gimbal_z_rad: float
-    fin_rad: tuple[float, float, float, float]
-    plan_age_s: float                            # s, age of the plan in use (-1: none)
-    guidance_latency_s: float                    # s, latency of the last guidance solve (-1: none)
-
-    def __post_init__(self):
-        rec = "Telemetry"
-        for name, rng in (("mode", _U8), ("flags", _U8), ("scenario_id", _U8), ("guidance_status", _U8),
-                          ("plans_accepted", _U32), ("cycle_slips", _U32), ("sensor_accepted", _U32),
-                          ("sensor_rejected", _U32)):
-            object.__setattr__(self, name, _uint(rec, name, getattr(self, name), rng))
-        for name in ("t_s", "m_kg", "thrust_n", "gimbal_y_rad", "gimbal_z_rad", "plan_age_s",
-                     "guidance_latency_s"):
-            object.__setattr__(self, name, _finite(rec, name, getattr(self, name)))
-        for name, n in (("r_I_m", 3), ("v_I_m_s", 3), ("q_BI", 4), ("omega_B_rad_s", 3), ("fin_rad", 4)):
-            object.__setattr__(self, name, _vec(rec, name, getattr(self, name), n))
-
-
-@dataclass(frozen=True)
-class GroundCommand:
-    """Ground -> flight software command."""
-    code: CommandCode
-    scenario_id: int = 0          # SET_SCENARIO only (0 otherwise)
-    token: int = 0                # chosen by the ground, echoed in the CommandAck
-
-    def __post_init__(self):
-        rec = "GroundCommand"
-        try:
-            code = CommandCode(self.code)
-        except ValueError:
-            raise InterfaceError(f"{rec}.code: unknown command code {self.code!r} "
-                                 f"(expected one of {', '.join(f'{c.value}={c.name}' for c in CommandCode)})"
-                                 ) from None
-        object.__setattr__(self, "code", code)
-        object.__setattr__(self, "scenario_id", _uint(rec, "scenario_id", self.scenario_id, _U8))
-        object.__setattr__(self, "token", _uint(rec, "token", self.token, _U32))
-        if code is not CommandCode.SET_SCENARIO and self.scenario_id != 0:
-            raise InterfaceError(f"{rec}.scenario_id: must be 0 for {code.name}, got {self.scenario_id}")
-
-
-@dataclass(frozen=True)
-class CommandAck:
-    """Flight software -> ground: answer to one GroundCommand."""
-    code: CommandCode
-    status: AckStatus
-    token: int                    # the command's token
-    echo_time_s: float            # the command packet's time tag (PING: round trip = now - echo_time_s)
-
-    def __post_init__(self):
-        rec = "CommandAck"
-        try:
-            object.__setattr__(self, "code", CommandCode(self.code))
-        except ValueError:
-            raise InterfaceError(f"{rec}.code: unknown command code {self.code!r}") from None
-        try:
-            object.__setattr__(self, "status", AckStatus(self.status))
-        except ValueError:
-            raise InterfaceError(f"{rec}.status: unknown status {self.status!r}") from None
-        object.__setattr__(self, "token", _uint(rec, "token", self.token, _U32))
-        object.__setattr__(self, "echo_time_s", _finite(rec, "echo_time_s", self.echo_time_s))
-
-
 # ------------------------------------------------------------------------------------------------- layout
 @dataclass(frozen=True)
 class Field:
@@ -262,7 +120,7 @@ class Field:
     doc: str
 
 
-_FMT_NAMES = {"d": "float64", "B": "uint8", "H": "uint16", "I": "uint32"}
+FMT_NAMES = {"d": "float64", "B": "uint8", "H": "uint16", "I": "uint32"}
 
 
 @dataclass(frozen=True)
@@ -556,52 +414,10 @@ def decode(buf: bytes) -> Packet:
 
 # ------------------------------------------------------------------------------------------------- table
 def render_markdown() -> str:
-    """The packet table (every APID and field) as Markdown, generated from :data:`SPECS`."""
-    out = ["# HIL packet table", "",
-           "<!-- generated from flight_sw/hil/packets.py by `python -m flight_sw.hil.packets --write`; "
-           "do not edit -->", "",
-           "One UDP datagram = one CCSDS Space Packet.  All multi-byte fields are big-endian.", "",
-           "## Framing", "",
-           "| bytes | bits | field | value |", "|---|---|---|---|",
-           "| 0-1 | 0-2 | version | 0 |",
-           "| 0-1 | 3 | packet type | 0 = TM, 1 = TC (fixed per APID) |",
-           "| 0-1 | 4 | secondary-header flag | 1 (time tag present) |",
-           "| 0-1 | 5-15 | APID | 11 bits, see below |",
-           "| 2-3 | 0-1 | sequence flags | 0b11 (unsegmented) |",
-           f"| 2-3 | 2-15 | sequence count | 14 bits per APID per sender, wraps at {SEQ_MODULO} |",
-           "| 4-5 | 0-15 | packet data length | bytes after the primary header - 1 |",
-           "| 6-13 | | time tag (secondary header) | float64 s, sender's mission clock, finite |",
-           "| 14-.. | | payload | fixed layout per APID |",
-           "| last 2 | | CRC-16/CCITT-FALSE | poly 0x1021, init 0xFFFF, no reflection, no xorout, "
-           "over all preceding bytes (check 0x29B1) |", "",
-           "## Decoder checks (in order; the first failure is the reason)", "",
-           "| # | reason | check |", "|---|---|---|"]
-    for i, (r, text) in enumerate(DECODE_CHECKS, 1):
-        out.append(f"| {i} | `{r.value}` | {text} |")
-    out += ["", "Receiver-level reasons (`flight_sw.hil.link`): "
-            + ", ".join(f"`{r.value}`" for r in (Reason.WRONG_APID, Reason.WRONG_SOURCE, Reason.DUPLICATE,
-                                                 Reason.REORDERED, Reason.STALE)) + "; sequence gaps count as `lost`.",
-            "", "## APIDs", "",
-            "| APID | name | type | direction | payload bytes | packet bytes | content |",
-            "|---|---|---|---|---|---|---|"]
-    for s in SPECS.values():
-        out.append(f"| 0x{s.apid:03X} | {s.name} | {'TC' if s.ptype else 'TM'} | {s.direction} | "
-                   f"{s.payload_size} | {s.packet_size} | {s.doc} |")
-    for s in SPECS.values():
-        out += ["", f"## 0x{s.apid:03X} {s.name} ({'TC' if s.ptype else 'TM'}, {s.direction}, "
-                    f"{s.packet_size} bytes)", "",
-                "| offset | field | type | count | unit | description |", "|---|---|---|---|---|---|"]
-        off = HEADER_SIZE + TIME_TAG_SIZE
-        for f in s.fields:
-            out.append(f"| {off} | {f.name} | {_FMT_NAMES[f.fmt]} | {f.count} | {f.unit} | {f.doc} |")
-            off += struct.calcsize(">" + f.fmt) * f.count
-        out.append(f"| {off} | crc | uint16 | 1 | - | CRC-16/CCITT-FALSE |")
-    out += ["", "## Enumerations", "", "| enumeration | value | name |", "|---|---|---|"]
-    for enum_cls in (CommandCode, AckStatus, TelemetryFlag):
-        for m in enum_cls:
-            v = f"0x{m.value:02X}" if enum_cls is TelemetryFlag else str(m.value)
-            out.append(f"| {enum_cls.__name__} | {v} | {m.name} |")
-    return "\n".join(out) + "\n"
+    """The packet table (every APID and field) as Markdown, generated from :data:`SPECS`
+    (:func:`flight_sw.hil.packet_table.render_markdown`)."""
+    from flight_sw.hil.packet_table import render_markdown as render
+    return render()
 
 
 def main(argv=None) -> int:  # pragma: no cover - tiny CLI
