@@ -10,7 +10,7 @@ Per control tick (the flight software's base tick, mission time ``k / rate``)::
   mission (``[0, mission_max_s]``), off the tick grid, beyond what the node's own clock allows since the last
   real sample (``max_catch_up_ticks`` + twice the ticks the clock counted: ``far_future``), or more than
   ``max_catch_up_ticks`` behind (``far_past``; less: ``late``) is rejected and counted by reason
-  (tests/unit/flight_sw/test_hil_fsw_node.py, tests/unit/flight_sw/test_datagram_fuzz.py).
+  (tests/unit/flight_sw/hil/test_hil_fsw_node.py, tests/unit/flight_sw/hil/test_datagram_fuzz.py).
 * **Missing samples.**  For an accepted ``j > k`` (samples lost on the link) the ticks ``k .. j-1`` run first on
   a stale sample (the last one with ``valid = 0``: the flight software holds its command and counts it; more
   than ``fsw.sensors.stale_limit_ticks`` in a row is its own SAFE transition), at most ``max_catch_up_ticks`` of
@@ -101,7 +101,7 @@ class FswNodeConfig:
     multi_flight: bool = False         # a SENSOR(t = 0) after a flight starts the next one (a soak)
     rt_priority: int = 0               # > 0: the node's control loop under SCHED_FIFO (not the guidance worker)
     mission_max_s: float = 1800.0      # a sample tagged later than this (mission s) is rejected
-    max_catch_up_ticks: int = 1000     # stale ticks run at most for one gap; the own-clock horizon's slack
+    max_catch_up_ticks: int = 200      # stale ticks run at most for one gap (2 s at 100 Hz); the horizon slack
 
     def validate(self):
         if self.guidance not in ("process", "thread"):
@@ -174,7 +174,7 @@ class FswNode(GroundLink, NodeReport):
             solver = self.fsw.solver
             # release the previous flight software before building the next: it is held by reference cycles
             # (scheduler tasks -> bound methods -> the flight software) that only a full collection frees
-            # (tests/unit/flight_sw/test_hil_soak.py)
+            # (tests/unit/ground_sim/hil/test_hil_soak.py)
             self.fsw = self.worker.on_result = None
             self.worker.store = None
             gc.collect()

@@ -95,7 +95,7 @@ class SequenceTracker:
         """A packet behind the newest counts towards a re-baseline only as the next count of a run
         (``run_last + 1``: a live sender counting from its restart) and, with time tags, not older than the
         newest packet (a restarted sender carries on in time; a replayed old packet does not).  Replays --
-        in any order -- therefore never re-baseline the window (tests/unit/flight_sw/test_hil_link.py)."""
+        in any order -- therefore never re-baseline the window (tests/unit/flight_sw/hil/test_hil_link.py)."""
         if time_s is not None and self.newest_time is not None and time_s < self.newest_time:
             self.behind_run, self.run_last = 0, None
             return False

@@ -1,5 +1,5 @@
 """Fixed layouts of the controller's packed float arrays, named once (indices are compile-time constants of the
-numba kernels; tests/unit/gnc/control/test_layout.py pins each one to its source).
+numba kernels; tests/unit/gnc/control/test_control_layout.py pins each one to its source).
 
 * sensor sample (``SensorData.SIZE``): offsets generated from :attr:`gnc.interfaces.SensorData.LAYOUT`
   (``S_T, S_M, S_R, S_V, S_Q, S_W, S_VALID``); ``S_X .. S_X_END`` is the guidance state of Eq. 1

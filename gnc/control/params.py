@@ -3,7 +3,7 @@
 Both files go through the machinery of :mod:`gnc.config` (:func:`gnc.config.build`): a missing, unknown,
 mistyped or out-of-range field raises :class:`gnc.config.ConfigError` naming the file and the dotted field.
 The shipped file is the one source of every value: a field's default (used when a file omits it) equals the
-shipped file's value (tests/unit/gnc/test_control_params.py).
+shipped file's value (tests/unit/gnc/control/test_control_params.py).
 
 * ``[control]`` -- the on-board controller of Figure 2: reference construction (thrust vector -> theta_ref,
   psi_ref, T_ref), the optional trajectory-tracking correction, the PID's anti-windup and roll damper, the

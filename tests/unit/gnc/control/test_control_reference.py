@@ -29,11 +29,16 @@ def make_plan(K=7, tof=30.0, seed=0):
     return t, X, U
 
 
+def loaded(t0, t, X, U):
+    """A plan table holding ``(t, X, U)`` from mission time ``t0``, and a reference vector to sample into."""
+    tab = PlanTable(16)
+    tab.load(t0, t, X, U)
+    return tab, np.zeros(NRF)
+
+
 def test_nodes_and_midpoints_match_linear_interpolation():
     t, X, U = make_plan()
-    tab = PlanTable(16)
-    tab.load(100.0, t, X, U)
-    out = np.zeros(NRF)
+    tab, out = loaded(100.0, t, X, U)
     for tq in [100.0, 103.3, 115.0, 129.99, 130.0]:
         tab.sample(tq, out)
         for j, col in ((RF_M, 0), (RF_R, 1), (RF_R + 2, 3), (RF_V + 1, 5)):
@@ -45,9 +50,7 @@ def test_nodes_and_midpoints_match_linear_interpolation():
 
 def test_clamped_outside_the_plan_and_status():
     t, X, U = make_plan()
-    tab = PlanTable(16)
-    tab.load(10.0, t, X, U)
-    out = np.zeros(NRF)
+    tab, out = loaded(10.0, t, X, U)
     tab.sample(5.0, out)
     assert out[RF_STATUS] == STATUS_BEFORE and out[RF_M] == X[0, 0]
     tab.sample(1e3, out)
@@ -59,9 +62,7 @@ def test_clamped_outside_the_plan_and_status():
 
 def test_inertial_thrust_and_magnitude():
     t, X, U = make_plan()
-    tab = PlanTable(16)
-    tab.load(0.0, t, X, U)
-    out = np.zeros(NRF)
+    tab, out = loaded(0.0, t, X, U)
     tab.sample(t[3], out)
     TI = dcm_IB(X[3, 7:11]) @ U[3]
     assert np.allclose(out[RF_TI:RF_TI + 3], TI, rtol=1e-12, atol=1e-6)
@@ -74,9 +75,7 @@ def test_low_thrust_fades_into_plan_attitude():
     t, X, U = make_plan()
     U[:, 0] = 1e3           # 1 kN, far below the blend threshold
     U[:, 2] = 1e3           # 45 deg off the body axis
-    tab = PlanTable(16)
-    tab.load(0.0, t, X, U)
-    out = np.zeros(NRF)
+    tab, out = loaded(0.0, t, X, U)
     tab.sample(t[2], out, blend_n=1e6, mode=0)
     xb = dcm_IB(X[2, 7:11])[:, 0]
     d = out[RF_DIR:RF_DIR + 3]
@@ -126,9 +125,7 @@ def test_bad_plans_are_refused_and_leave_the_table_unchanged(bad):
 
 def test_sample_allocates_nothing():
     t, X, U = make_plan()
-    tab = PlanTable(16)
-    tab.load(0.0, t, X, U)
-    out = np.zeros(NRF)
+    tab, out = loaded(0.0, t, X, U)
     tab.sample(1.0, out)      # compile
     tracemalloc.start()
     snap0 = tracemalloc.take_snapshot()
