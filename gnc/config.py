@@ -143,7 +143,17 @@ def load_table(cls, path, section: str, extra_ok=()):
 
 def require(cond: bool, msg: str) -> None:
     """Raise :class:`ConfigError` with ``msg`` (``"field: what is wrong"``) unless ``cond``: the one check
-    helper of every ``validate`` in the project."""
+    helper of every ``validate`` in the project.
+
+    Parameters
+    ----------
+    cond : the condition that must hold
+    msg : the error message, starting with the field's name
+
+    Raises
+    ------
+    ConfigError
+    """
     if not cond:
         raise ConfigError(msg)
 
@@ -400,7 +410,18 @@ def load_guidance(path: str | Path | None = None) -> Guidance:
 def defaults_disagreeing(cls, table: Mapping[str, Any], where: str = "") -> list[str]:
     """Where the dataclass ``cls`` (nested dataclasses included) and a TOML table give a parameter two values:
     ``"path: default D, file F"`` for every field with a default that differs from the table's value, and
-    ``"path: required but absent"`` for a required field the table lacks.  Empty: one source of truth."""
+    ``"path: required but absent"`` for a required field the table lacks.  Empty: one source of truth.
+
+    Parameters
+    ----------
+    cls : a (frozen) dataclass of parameters
+    table : the TOML table it is read from
+    where : dotted prefix of the reported paths
+
+    Returns
+    -------
+    list of str, one line per disagreement
+    """
     out = []
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):

@@ -48,7 +48,16 @@ def dcm_IB(q):
 @njit(cache=True)
 def dcm_IB_elements(q):
     """The nine elements ``(C00, C01, C02, C10, ..., C22)`` of :func:`dcm_IB`, row-major, as a tuple (the
-    allocation-free form the control kernels use)."""
+    allocation-free form the control kernels use).
+
+    Parameters
+    ----------
+    q : (4,) scalar-last unit quaternion ``q_BI``
+
+    Returns
+    -------
+    tuple of 9 floats: ``C_IB`` row by row (its columns are the body axes in I)
+    """
     q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
     return (1.0 - 2.0 * (q2 * q2 + q3 * q3), 2.0 * (q1 * q2 - q3 * q4), 2.0 * (q1 * q3 + q2 * q4),
             2.0 * (q1 * q2 + q3 * q4), 1.0 - 2.0 * (q1 * q1 + q3 * q3), 2.0 * (q2 * q3 - q1 * q4),

@@ -23,7 +23,16 @@ __all__ = ["sensor_offsets", "S_T", "S_M", "S_R", "S_V", "S_Q", "S_W", "S_VALID"
 
 # ---------------------------------------------------------------------------------------------- sensor sample
 def sensor_offsets(layout=SensorData.LAYOUT) -> dict:
-    """``{field: first slot}`` of a flat record layout ``((name, slots, unit), ...)``."""
+    """``{field: first slot}`` of a flat record layout.
+
+    Parameters
+    ----------
+    layout : ``((name, slots, unit), ...)`` (default :attr:`gnc.interfaces.SensorData.LAYOUT`)
+
+    Returns
+    -------
+    dict name -> offset of its first slot
+    """
     out, i = {}, 0
     for name, n, _unit in layout:
         out[name] = i
@@ -75,7 +84,20 @@ NTL = len(TEL_NAMES)
 
 
 def tel_index(*names: str) -> int:
-    """Slot of ``names[0]`` in :data:`TEL_NAMES`; further names must follow it in order (a vector's slots)."""
+    """Slot of ``names[0]`` in :data:`TEL_NAMES`; further names must follow it in order (a vector's slots).
+
+    Parameters
+    ----------
+    names : one name, or the consecutive names of a vector
+
+    Returns
+    -------
+    int, the first slot
+
+    Raises
+    ------
+    ValueError : the names are not consecutive in :data:`TEL_NAMES`
+    """
     i = TEL_NAMES.index(names[0])
     if TEL_NAMES[i:i + len(names)] != names:
         raise ValueError(f"telemetry slots {names} are not consecutive in TEL_NAMES")

@@ -129,13 +129,15 @@ def test_fsw_node_receive_path_survives_fuzzed_datagrams():
                 t = rng.choice([k / node.rate, (k + rng.randint(1, 40)) / node.rate, (k - rng.randint(1, 90)) / 100,
                                 rng.uniform(-10, 1e6), 1e5, 1e12, (k + 0.37) / node.rate, 0.0])
                 d = h.datagram(t)
-            k0 = node.k
+            k0, stale0, steps0 = node.k, node.n["missed_ticks"], len(node.step_times)
             pkt = h.feed(d)
+            steps = len(node.step_times) - steps0                # flight-software ticks this datagram ran
             if pkt is not None and pkt.apid == P.APID.SENSOR:
                 counts["sensor_accepted"] += 1
-                assert node.k - k0 <= node.cfg.max_catch_up_ticks + 1      # bounded catch-up
+                assert node.n["missed_ticks"] - stale0 <= node.cfg.max_catch_up_ticks     # bounded catch-up
+                assert steps <= node.cfg.max_catch_up_ticks + 1
             else:
-                assert node.k == k0                              # nothing else runs a tick
+                assert node.k == k0 and steps == 0               # nothing else runs a tick
         k = node.k
         h.feed(h.datagram(k / node.rate))                        # the flight software still flies
         assert node.k == k + 1
