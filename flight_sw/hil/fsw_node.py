@@ -341,6 +341,11 @@ class FswNode(GroundLink, NodeReport):
         """The event loop: steps until a stop reason; returns it."""
         wall0 = time.perf_counter()
         t_end, t_first = wall0 + self.cfg.timeout_s, wall0 + self.cfg.wait_first_s
+        # samples that queued on the socket while the flight software was being built are stale by now: a
+        # restarted node starts from a fresh one (the plant re-sends its handshake until it is answered)
+        backlog = self.ep.discard_pending()
+        if backlog:
+            self.n["start_backlog_discarded"] = backlog
         with StopFlag() as stop:
             while True:
                 now = time.perf_counter()

@@ -300,6 +300,20 @@ class UdpEndpoint:
                 out.append((pkt, addr))
         return out
 
+    def discard_pending(self, max_datagrams: int = 1 << 16) -> int:
+        """Drop every datagram queued on the socket, unread (not counted by the receiver); returns how many."""
+        n = 0
+        while n < max_datagrams:
+            try:
+                self.sock.recvfrom(MAX_PACKET_SIZE + 64)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                self.recv_errors += 1
+                continue
+            n += 1
+        return n
+
     def receive(self, timeout_s: float, max_datagrams: int = 256) -> list[tuple[Packet, tuple]]:
         """Wait up to ``timeout_s`` for traffic, then :meth:`poll`."""
         if self.wait(timeout_s):

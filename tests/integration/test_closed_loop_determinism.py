@@ -5,7 +5,7 @@ import json
 from ground_sim.cli import main
 
 WALL = ("wall_time_s", "guidance_max_latency_s", "control_overruns", "max_cycle_s", "faults", "task_errors",
-        "cycle_slips")
+        "cycle_slips", "manifest")        # the manifest records when and where the command ran
 
 
 def test_deterministic_flights_are_identical(capsys):

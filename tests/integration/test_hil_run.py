@@ -274,7 +274,8 @@ def test_nodes_stop_cleanly_on_sigterm_and_release_their_ports(tmp_path, which):
         if which == "proxy":
             assert s["plant_to_fsw"]["received"] == 20
             assert s["plant_to_fsw"]["sent"] == 20 + s["plant_to_fsw"]["duplicated"]
-            assert json.loads((tmp_path / "proxy_stats.json").read_text()) == s
+            stats = {k: v for k, v in s.items() if k != "manifest"}     # the command's manifest: stdout only
+            assert json.loads((tmp_path / "proxy_stats.json").read_text()) == stats
         else:
             assert s["ticks"] == 0 and s["handshake_sends"] >= 1
         for p in ports[:1] + ports[2:] if which == "proxy" else ports[:1]:

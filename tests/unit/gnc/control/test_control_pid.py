@@ -178,14 +178,18 @@ def test_outputs_finite_and_within_limits_for_any_state(h, v, q, w, T, m):
     assert 0.0 <= out[0] <= VEH.engine.thrust_max_n + VEH.engine.nozzle_exit_area_m2 * 101325.0 + 1.0
 
 
-def test_tick_allocates_nothing():
+@pytest.mark.parametrize("law", ["hold", "vector", "terminal"])
+def test_tick_allocates_nothing(law):
     ctl = Controller(VEH, ENV, CTL, GAINS, 0.01)
-    s = sensor(r=(10000.0, 0, 0), v=(-300.0, 5.0, 0))
-    out0 = ctl.tick_hold(s, 100e3)
+    s = sensor(r=(900.0, 0, 0), v=(-100.0, 5.0, 0))
+    T_I = np.array([1.0e5, 2.0e3, 0.0])
+    tick = {"hold": lambda: ctl.tick_hold(s, 100e3), "vector": lambda: ctl.tick_vector(s, T_I),
+            "terminal": lambda: ctl.tick_terminal(s)}[law]
+    out0 = tick()
     tracemalloc.start()
     a0 = tracemalloc.get_traced_memory()[0]
     for _ in range(2000):
-        out = ctl.tick_hold(s, 100e3)
+        out = tick()
     a1, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert out is out0 and out.shape == (NCMD,)
