@@ -295,23 +295,21 @@ class Weights:
         _require(self.w_nu > 0 and self.w_delta > 0 and self.w_delta_sigma > 0, "weights must be > 0")
 
 
+ALGORITHMS = ("ptr", "paper")
+
+
 @dataclass(frozen=True)
 class Guidance:
     nodes: int
     max_iterations: int
     time_budget_s: float
-    tol_virtual: float           # ||nu||_inf (scaled) under which dynamics count as met
+    tol_virtual: float           # largest re-integrated defect (relative to the problem's scales) of a converged plan
     tol_step: float              # max scaled step ||dx|| + ||du|| under which SCvx has converged
     tol_sigma: float             # |d sigma| / sigma under which the time of flight has converged
     weight_set_1: Weights
     weight_set_2: Weights
     w_m: float = 1.0             # Eq. 26
     tol_cax: float = 1e-3        # Eq. 31 fixed point: largest change of c_ax per node
-    # a stall is accepted as converged if its defects are under this (scaled; 1e-4 is 1 m, 0.1 m/s, 1.4 kg for
-    # the reference problem): steps all rejected at the minimum trust radius (a kink of the state-triggered
-    # constraint, typically), or accepted steps that no longer move (under tol_step / tol_sigma) while the
-    # defects stop decreasing (a linearisation whose best point keeps a small virtual control)
-    tol_virtual_stall: float = 1e-4
     w_T: float = 1.0             # Eq. 26
     trust_radius_init: float = 1.0     # hard cap on Delta[k] (scaled), adapted by the ratio test
     trust_radius_warm: float = 1.0     # ... its start when a reference (warm start) is given
@@ -320,18 +318,28 @@ class Guidance:
     rho_reject: float = 0.0            # ratio test thresholds (actual / predicted reduction)
     rho_shrink: float = 0.25
     rho_grow: float = 0.7
-    sigma_min_s: float = 5.0
-    sigma_max_s: float = 300.0
-    # reference magnitudes of the affine scaling x = S_x x_hat + c_x (see gnc.guidance.scaling)
-    scale_length_m: float = 1.0e4
-    scale_speed_m_s: float = 1.0e3
-    scale_omega_rad_s: float = 0.5
+    # SCP algorithm (gnc.guidance.scvx): "ptr" -- penalised trust region with a quadratic trust-region term
+    # (Reynolds, Malyuta et al. 2022; the default), or "paper" -- the paper's Eqs. 19-21 penalised linear trust
+    # region with the ratio-tested hard radius (reproduces Table 1 as it ran before)
+    algorithm: str = "ptr"
+    # PTR: weight of the quadratic trust-region term w_tr sum_k |dx_k|^2 + |du_k|^2 + |d sigma|^2 (scaled), the
+    # start of an adaptive weight, multiplied by ptr_weight_factor when the step is not trusted (the nonlinear
+    # merit rose), divided by it when the model predicted the merit well; kept in [ptr_weight_min, max]
+    ptr_weight: float = 1.0
+    ptr_weight_warm: float = 1.0
+    ptr_weight_min: float = 1e-3
+    ptr_weight_max: float = 1e4
+    ptr_weight_factor: float = 2.0
+    ptr_sigma_factor: float = 1.0      # the sigma term's weight relative to the states' and controls'
     solver_tol: float = 1e-6           # Clarabel gap/feasibility tolerances near convergence
     solver_tol_coarse: float = 1e-4    # ... while the SCvx step is still large (first iteration included)
     coarse_step_factor: float = 10.0   # "large": step > coarse_step_factor * tol_step
     solver_max_iter: int = 100
     solver_method: str = "qdldl"       # Clarabel direct_solve_method: "qdldl" | "faer"
     stc_enable: bool = True
+    # PTR: from this iteration of a cold solve on (from the first of a warm one), a node once triggered
+    # (Q > Q_max) keeps its AoA bound (gnc.guidance.problem.aoa_linearisation)
+    stc_latch_after: int = 3
     stc_buffer_weight: float = 1.0e3   # penalty on the STC virtual buffer (keeps subproblems feasible)
     integration_substeps: int = 10     # RK4 steps per interval of the FOH discretisation
     # Lossless Time/Mass cases: Gamma enters no cost, so nothing keeps Gamma = |T| (Eq. 27 slack) -- a small
@@ -352,7 +360,12 @@ class Guidance:
                  "trust_radius_warm: need min <= warm <= max")
         _require(self.rho_reject <= self.rho_shrink < self.rho_grow <= 1.0,
                  "ratio thresholds: need rho_reject <= rho_shrink < rho_grow <= 1")
-        _require(0 < self.sigma_min_s < self.sigma_max_s, "sigma bounds: need 0 < sigma_min_s < sigma_max_s")
+        _require(self.algorithm in ALGORITHMS,
+                 f"algorithm: unknown SCP algorithm {self.algorithm!r} (expected one of {', '.join(ALGORITHMS)})")
+        _require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
+                 and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
+                 "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")
+        _require(self.ptr_weight_factor >= 1.0, "ptr_weight_factor: must be >= 1")
         _require(self.integration_substeps >= 1, "integration_substeps: must be >= 1")
         _require(self.solver_method in ("qdldl", "faer"),
                  f"solver_method: unknown Clarabel method {self.solver_method!r} (expected 'qdldl' or 'faer')")

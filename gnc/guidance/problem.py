@@ -23,7 +23,7 @@ from numba import njit
 from gnc import config
 from gnc.frames import dcm_IB
 from gnc.guidance.cases import Case, get_case
-from gnc.guidance.scaling import Scaling
+from gnc.guidance.scaling import Scaling, sigma_bounds
 from gnc.guidance.socp import ProblemConstants, Structure
 from gnc.models.atmosphere import atmosphere_state
 from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_AE, P_ATM, P_HSCALE, P_P0, P_RHO0, pack_params
@@ -47,8 +47,7 @@ class GuidanceProblem:
         self.params = pack_params(self.vehicle, self.env)
         eng = self.vehicle.engine
         s = self.settings
-        self.scaling = Scaling.for_problem(self.vehicle.mass.wet_mass_kg, s.scale_length_m, s.scale_speed_m_s,
-                                           s.scale_omega_rad_s, eng.thrust_max_n, self.scenario.tof_guess_s)
+        self.scaling = Scaling.for_problem(self.vehicle, self.scenario)
         sc = self.scaling
         tilt = np.radians(self.vehicle.limits.tilt_max_deg)
         self.consts = ProblemConstants(
@@ -60,8 +59,6 @@ class GuidanceProblem:
             tan_glide=float(np.tan(np.radians(self.scenario.glide_slope_deg))),
             tilt_cone=float(np.sqrt((1.0 - np.cos(tilt)) / 2.0)),
             omega_max_hat=np.radians(self.vehicle.limits.omega_max_deg_s) / sc.x[I_W],
-            sigma_min_hat=s.sigma_min_s / sc.sigma,
-            sigma_max_hat=s.sigma_max_s / sc.sigma,
         )
 
     @classmethod
@@ -83,7 +80,11 @@ class GuidanceProblem:
     @property
     def stc_scale(self) -> float:
         """Scale of h_alpha (Pa m/s) in the scaled SOCP."""
-        return self.scenario.q_max_pa * self.settings.scale_speed_m_s
+        return self.scenario.q_max_pa * float(self.scaling.x[I_V])
+
+    def sigma_bounds(self, x0: np.ndarray, xf: np.ndarray) -> tuple[float, float]:
+        """Time-of-flight bounds (s) of a solve from ``x0`` to ``xf`` (:func:`gnc.guidance.scaling.sigma_bounds`)."""
+        return sigma_bounds(x0, xf, self.vehicle, self.env.g0_m_s2)
 
     def final_state(self) -> np.ndarray:
         f = self.scenario.final
@@ -158,6 +159,57 @@ def stc_linearisation(X, atm, q_max, cos_alpha_max, h_scale, dx, coef, bvec, hva
         for j in range(4, 8):
             acc += coef[k, j] * X[k, 3 + j] / dx[3 + j]
         bvec[k] = acc - hv / h_scale
+
+
+@njit(cache=True)
+def aoa_linearisation(X, atm, q_max, cos_alpha_max, h_scale, dx, latched, coef, bvec, hval, trig):
+    """The AoA bound of Eq. 10 on a latched trigger set, linearised (the PTR loop's form of Eq. 17).
+
+    Nodes ``k`` of the reference ``X`` (physical) with ``Q_k > Q_max`` or ``latched[k] > 0`` get the row
+    ``Q_max c_alpha(x_k) / h_scale <= beta_k`` linearised about ``x_k`` (``c_alpha = e1 . C_BI v + cos(alpha_max)
+    |v|``, Eq. 10: the angle of attack bound itself); the other rows are all zeros.  ``trig[k]`` receives 1 where
+    ``Q_k > Q_max`` (the caller latches it), ``hval`` the row's value at ``X`` (> 0: violated).
+
+    Why not Eq. 17's product ``-min(g, 0) c``: its gradient vanishes at ``Q = Q_max`` and jumps with the trigger,
+    so nodes near ``Q_max`` toggle between "free" and "bounded" from one iterate to the next and the step never
+    settles (the chattering of SCVX-NOTES).  A node once triggered stays bounded (``latched``), so the set only
+    grows and the loop settles; the price is conservatism at nodes that crossed ``Q_max`` on the way and ended
+    below it.  Guarded by ``tests/unit/gnc/guidance/test_aoa.py``.
+    """
+    K = X.shape[0]
+    for k in range(K):
+        v = X[k, 4:7]
+        q = X[k, 7:11]
+        rho = atmosphere_state(int(atm[0]), X[k, 1], atm[1], atm[2], atm[3])[0]
+        v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+        trig[k] = 1.0 if 0.5 * rho * v2 > q_max else 0.0
+        for j in range(8):
+            coef[k, j] = 0.0
+        bvec[k] = 0.0
+        hval[k] = 0.0
+        if trig[k] == 0.0 and latched[k] == 0.0:
+            continue
+        speed = np.sqrt(v2 + 1e-12)
+        q1, q2, q3, q4 = q[0], q[1], q[2], q[3]
+        c0 = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+        c1 = 2.0 * (q1 * q2 + q3 * q4)
+        c2 = 2.0 * (q1 * q3 - q2 * q4)
+        c = c0 * v[0] + c1 * v[1] + c2 * v[2] + cos_alpha_max * speed
+        f = q_max / h_scale
+        hval[k] = f * c
+        for i in range(3):
+            col = c0 if i == 0 else (c1 if i == 1 else c2)
+            coef[k, 1 + i] = f * (col + cos_alpha_max * v[i] / speed) * dx[4 + i]
+        coef[k, 4] = f * (2.0 * q2 * v[1] + 2.0 * q3 * v[2]) * dx[7]
+        coef[k, 5] = f * (-4.0 * q2 * v[0] + 2.0 * q1 * v[1] - 2.0 * q4 * v[2]) * dx[8]
+        coef[k, 6] = f * (-4.0 * q3 * v[0] + 2.0 * q4 * v[1] + 2.0 * q1 * v[2]) * dx[9]
+        coef[k, 7] = f * (2.0 * q3 * v[1] - 2.0 * q2 * v[2]) * dx[10]
+        acc = 0.0
+        for j in range(1, 4):
+            acc += coef[k, j] * X[k, 3 + j] / dx[3 + j]
+        for j in range(4, 8):
+            acc += coef[k, j] * X[k, 3 + j] / dx[3 + j]
+        bvec[k] = acc - hval[k]
 
 
 def dynamic_pressure(problem: GuidanceProblem, X: np.ndarray) -> np.ndarray:

@@ -2,64 +2,56 @@
 
 One iteration ``i``: discretise about the reference ``(X, U, sigma)^{i-1}`` (FOH, :mod:`.discretize`), write
 the iteration-dependent numbers into the fixed CSC arrays (:mod:`.socp`), update and solve the Clarabel
-solver, then judge the candidate with a ratio test on the nonlinear merit
+solver (:mod:`.backend`), then judge the candidate on the nonlinear merit
 
     J(z) = cost(z) + w_nu |defects(z)|_2 + w_beta sum max(h_alpha(z), 0)
 
-against the subproblem's prediction ``L(z) = cost(z) + w_nu |nu|_2 + w_beta sum beta`` (Mao et al.'s SCvx).
-The paper's penalised trust region (Eqs. 19-21, weights of Table 1) sits inside the subproblem; on top of it a
-hard radius ``Delta[k] <= R`` grows or shrinks with the ratio ``rho = (J_ref - J_new) / (J_ref - L_new)`` and
-rejected candidates are discarded.  Termination: defects under ``tol_virtual`` and step under ``tol_step`` /
-``tol_sigma`` (converged; also when the steps stop moving while the defects stall under
-``tol_virtual_stall``), the iteration cap (max-iterations), or the wall-clock budget (budget-exceeded;
-Clarabel's ``time_limit`` is set from what is left).
+against the subproblem's prediction ``L(z) = cost(z) + w_nu |nu|_2 + w_beta sum beta``.  Two algorithms
+(``Guidance.algorithm``):
 
-Aero-aware guidance (Eq. 31): ``c_ax`` per node is evaluated on the reference and held fixed while SCvx
+* ``"ptr"`` (default) -- the penalised trust region of Reynolds, Malyuta et al. (2022, SCPToolbox.jl's PTR):
+  the trust region is the quadratic penalty ``w_tr (|X - X_bar|^2 + |U - U_bar|^2 + (sigma - sigma_bar)^2)``
+  (scaled) in the subproblem's cost, so a step costs more the longer it is and the subproblem's optimum moves
+  smoothly to the stationary point.  The weight adapts on the ratio ``rho = (J_ref - J_new) / (J_ref - L_new)``
+  like a Levenberg-Marquardt damping: a candidate whose merit rose is rejected and the weight doubled, a poor
+  agreement doubles it, a good one halves it (``ptr_weight_*``).
+* ``"paper"`` -- the paper's Eqs. 19-21: the linear penalty ``w_Delta |Delta| + w_sigma Delta_sigma`` with a
+  hard radius ``Delta[k] <= R`` grown or shrunk by the same ratio test (rejected candidates discarded); the
+  weights of Table 1 as printed.  It reproduces the Table 1 runs of earlier versions.
+
+Convergence means stationarity *and* feasibility (``tests/unit/gnc/guidance/test_convergence.py``): the last
+accepted step under ``tol_step`` (scaled, ``max_k |dx_k| + |du_k|``) and ``tol_sigma`` (relative), *and* the
+plan's worst re-integrated defect -- each interval's nonlinear flow under the FOH control from its first node
+against the next node, relative to the problem's own scales -- under ``tol_virtual``, with the state-triggered
+AoA constraint (Eq. 10) met to ``tol_virtual`` (relative to ``Q_max V``).  Nothing else is ever "converged":
+a stall ends as ``max-iterations``.  The other endings are the wall-clock budget (budget-exceeded; Clarabel's
+``time_limit`` is set from what is left), a failed subproblem (solver-failed) and ``invalid-input``.
+
+Aero-aware guidance (Eq. 31): ``c_ax`` per node is evaluated on the reference and held fixed while the loop
 converges; it is then re-evaluated on the converged trajectory, and the loop goes on until it moves by less
-than ``tol_cax`` (a fixed point of Eq. 31).  Updating it at every iteration instead makes the linear model
-drift under the ratio test (each update moves the subproblem's optimum) and the set-2 cases wander.
+than ``tol_cax`` (a fixed point of Eq. 31).
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
-import clarabel
 import numpy as np
 
+from gnc.guidance.backend import SolverInstance
 from gnc.guidance.discretize import Workspace, discretize
-from gnc.guidance.problem import (GuidanceProblem, objective, objective_model, stc_linearisation,
+from gnc.guidance.problem import (GuidanceProblem, aoa_linearisation, objective, objective_model, stc_linearisation,
                                   thrust_lower_bounds, trapezoid_weights, usage, usage_weight)
+from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Subproblem, SubSolution,  # noqa: F401
+                                  clarabel_subsolution)
 from gnc.guidance.reference import cold_guess
-from gnc.guidance.socp import (NONNEG, ZERO, Layout, build_layout, csc_matrix, new_values, virtual_control,
-                               write_dynamics, write_linearisations)
-from gnc.models.dynamics import I_M, I_Q, NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
+from gnc.guidance.socp import write_dynamics, write_linearisations
+from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
-# Clarabel outcomes whose iterate is still judged by the ratio test (a poor candidate is simply rejected)
-_INACCURATE = ("InsufficientProgress", "MaxIterations")
-
-STATUSES = ("converged", "max-iterations", "budget-exceeded", "solver-failed", "invalid-input")
-
-
-@dataclass
-class IterationRecord:
-    iteration: int
-    cost: float              # case cost of the candidate (scaled)
-    merit: float             # nonlinear merit J of the candidate
-    predicted: float         # L of the candidate
-    rho: float
-    accepted: bool
-    nu_norm: float           # |nu|_2 of the subproblem (scaled)
-    defect_max: float        # max |defect| of the candidate (scaled)
-    step: float              # max_k |dx_k| + |du_k| (scaled)
-    trust_radius: float
-    sigma_s: float
-    solver_status: str
-    solver_iterations: int
-    t_discretize_s: float
-    t_assemble_s: float
-    t_solve_s: float
-    t_clarabel_s: float      # Clarabel's own reported solve time
+# hard radius of the PTR subproblem: the Eq. 19 rows stay in the layout, inactive (the quadratic term rules)
+_PTR_RADIUS = 1.0e3
+# re-integrated defects reported per quantity: (name, first state index, size)
+_DEFECT_GROUPS = (("mass_kg", I_M, 1), ("position_m", I_R, 3), ("velocity_m_s", I_V, 3),
+                  ("quaternion", I_Q, 4), ("omega_rad_s", I_W, 3))
 
 
 class _Trajectory:
@@ -79,128 +71,8 @@ class _Trajectory:
         return self.X, self.U, sigma, (self.G if Gamma is not None else None)
 
 
-@dataclass
-class SubSolution:
-    """What the SCvx loop needs from a solved subproblem (scaled variables), whatever solved it."""
-    status: str
-    usable: bool
-    X_hat: np.ndarray = field(repr=False)
-    U_hat: np.ndarray = field(repr=False)
-    Gamma_hat: np.ndarray | None = field(repr=False)
-    sigma_hat: float
-    nu_norm: float
-    beta_sum: float
-    iterations: int
-    solve_time_s: float
-    objective: float = float("nan")
-
-
-def clarabel_subsolution(L: Layout, sol) -> SubSolution:
-    """Adapter from a Clarabel solution of our layout; an inaccurate but finite iterate stays usable (the
-    ratio test judges it)."""
-    status = str(sol.status)
-    z = np.asarray(sol.x)            # Clarabel hands its solution over as a new list: the one copy per solve
-    usable = "Solved" in status or (status in _INACCURATE and bool(np.all(np.isfinite(z))))
-    return SubSolution(
-        status, usable, _block(z, L.iX), _block(z, L.iU), _block(z, L.iG) if L.st.lossless else None,
-        float(z[L.isig]), float(np.linalg.norm(virtual_control(L, sol.s))),
-        float(np.sum(z[L.ibeta])) if L.st.stc else 0.0, int(sol.iterations), float(sol.solve_time),
-        float(sol.obj_val))
-
-
-def _block(z: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """The variables ``idx`` of ``z`` as a view (blocks of the layout are consecutive, see ``build_layout``)."""
-    return z[int(idx.flat[0]):int(idx.flat[-1]) + 1].reshape(idx.shape)
-
-
-@dataclass
-class GuidanceResult:
-    status: str
-    message: str
-    case: str
-    K: int
-    t_s: np.ndarray = field(repr=False)          # (K,) node times from the start of this plan
-    X: np.ndarray = field(repr=False)            # (K, 14) physical
-    U: np.ndarray = field(repr=False)            # (K, 3) net thrust, body frame (N)
-    Gamma: np.ndarray | None = field(repr=False)  # (K,) lossless slack (N)
-    sigma_s: float = 0.0
-    iterations: int = 0
-    history: list = field(default_factory=list, repr=False)
-    timing_s: dict = field(default_factory=dict)
-
-    @property
-    def converged(self) -> bool:
-        return self.status == "converged"
-
-    @property
-    def tof_s(self) -> float:
-        return self.sigma_s
-
-    @property
-    def final_mass_kg(self) -> float:
-        return float(self.X[-1, I_M]) if self.X.size else float("nan")
-
-    @property
-    def max_virtual_control(self) -> float:
-        return float(self.history[-1].defect_max) if self.history else float("nan")
-
-
-def _clarabel_settings(problem: GuidanceProblem):
-    s = clarabel.DefaultSettings()
-    s.verbose = False
-    s.presolve_enable = False
-    s.chordal_decomposition_enable = False
-    s.input_sparse_dropzeros = False
-    tol = problem.settings.solver_tol
-    s.tol_gap_abs = tol
-    s.tol_gap_rel = tol
-    s.tol_feas = tol
-    s.max_iter = problem.settings.solver_max_iter
-    s.direct_solve_method = problem.settings.solver_method
-    return s
-
-
-def _cones(layout: Layout):
-    out = []
-    for kind, dim in layout.cones:
-        out.append(clarabel.ZeroConeT(dim) if kind == ZERO else
-                   clarabel.NonnegativeConeT(dim) if kind == NONNEG else clarabel.SecondOrderConeT(dim))
-    return out
-
-
-class _Instance:
-    """Layout + value arrays + the Clarabel solver of one problem structure."""
-
-    def __init__(self, problem: GuidanceProblem, q0_fixed: bool):
-        self.layout = build_layout(problem.structure(q0_fixed), problem.consts)
-        self.data, self.b, self.c = new_values(self.layout)
-        self.A = csc_matrix(self.layout, self.data)
-        import scipy.sparse as sp
-        self.P = sp.csc_matrix((self.layout.n, self.layout.n))
-        self.cones = _cones(self.layout)
-        self.settings = _clarabel_settings(problem)
-        # views of b: the centre rows of the trust-region cones (Eq. 19), one block of 1 + n rows per node
-        L = self.layout
-        self.b_trx = self.b[L.r_trx[0]:L.r_trx[0] + L.st.K * (1 + NX)].reshape(L.st.K, 1 + NX)[:, 1:]
-        self.b_tru = self.b[L.r_tru[0]:L.r_tru[0] + L.st.K * (1 + NU)].reshape(L.st.K, 1 + NU)[:, 1:]
-        assert np.all(np.diff(L.r_trx) == 1 + NX) and np.all(np.diff(L.r_tru) == 1 + NU)
-        self.solver = None
-        self.setups = 0
-
-    def solve(self, time_limit: float, tol: float | None = None):
-        self.settings.time_limit = max(time_limit, 1e-3)
-        if tol is not None:
-            self.settings.tol_gap_abs = self.settings.tol_gap_rel = self.settings.tol_feas = tol
-        if self.solver is None or not self.solver.is_data_update_allowed():
-            self.solver = clarabel.DefaultSolver(self.P, self.c, self.A, self.b, self.cones, self.settings)
-            self.setups += 1
-        else:
-            self.solver.update(q=self.c, A=self.data, b=self.b, settings=self.settings)
-        return self.solver.solve()
-
-
 class SCvxGuidance:
-    """Re-usable SCvx guidance for one :class:`GuidanceProblem` (one case and K).
+    """Re-usable SCP guidance for one :class:`GuidanceProblem` (one case and K).
 
     ``solve(x0, q0_fixed, reference=None, budget_s=None)`` runs the loop from the cold guess or from the
     given reference ``(X, U, sigma)`` (a warm start from :func:`gnc.guidance.reference.warm_start`).
@@ -209,7 +81,7 @@ class SCvxGuidance:
     def __init__(self, problem: GuidanceProblem):
         self.problem = problem
         K = problem.K
-        self._instances: dict[bool, _Instance] = {}
+        self._instances: dict[bool, SolverInstance] = {}
         self._ws = [Workspace(K), Workspace(K)]
         sc = problem.scaling
         self.dx = np.array(sc.x)
@@ -218,6 +90,8 @@ class SCvxGuidance:
         self._stc_b = np.zeros(K)
         self._stc_h = np.zeros(K)
         self._stc_h_cand = np.zeros(K)
+        self._latched = np.zeros(K)                        # PTR: nodes whose AoA bound stays imposed
+        self._trig, self._trig_cand = np.zeros(K), np.zeros(K)   # Q > Q_max at the reference / the candidate
         p = problem.params
         self._atm = np.array([p[P_ATM], p[P_RHO0], p[P_P0], p[P_HSCALE]])
         # loop buffers (the iteration allocates no arrays of its own): scaled reference, defects, step, and
@@ -228,6 +102,7 @@ class SCvxGuidance:
         self._nx, self._nu = np.empty(K), np.empty(K)
         self._h_pos = np.empty(K)
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
+        self._sig_bounds = (0.0, np.inf)
         self._traj = [_Trajectory(K, problem.case.lossless), _Trajectory(K, problem.case.lossless)]
         self.cax_function = None   # aero-aware guidance (Eq. 31): callable(X) -> c_ax per node
         # solver backend: None = our assembled Clarabel problem; else callable(Subproblem, tol, time_left_s)
@@ -236,6 +111,10 @@ class SCvxGuidance:
         # observer: callable(iteration, make_snapshot, tol, SubSolution), e.g. to replay subproblems
         self.on_subproblem = None
         self._compile_kernels()
+
+    @property
+    def algorithm(self) -> str:
+        return self.problem.settings.algorithm
 
     def _compile_kernels(self) -> None:
         """Run every numba kernel once so JIT compilation (or cache loading) happens here, before any
@@ -256,25 +135,35 @@ class SCvxGuidance:
                              L.pTay, L.r_tay, L.r_gam, self._t_lo)
 
     # ------------------------------------------------------------------ helpers
-    def instance(self, q0_fixed: bool) -> _Instance:
+    def instance(self, q0_fixed: bool) -> SolverInstance:
         if q0_fixed not in self._instances:
-            self._instances[q0_fixed] = _Instance(self.problem, q0_fixed)
+            self._instances[q0_fixed] = SolverInstance(self.problem, q0_fixed)
         return self._instances[q0_fixed]
 
     def _defects(self, ws: Workspace, X: np.ndarray) -> np.ndarray:
-        """Scaled defects ``(x_{k+1} - x_prop_k) / dx`` into the loop buffer (valid until the next call)."""
+        """Re-integrated defects ``(x_{k+1} - x_prop_k) / D_x`` (relative to the problem's scales) into the
+        loop buffer (valid until the next call)."""
         d = self._d
         np.subtract(X[1:], ws.x_prop, out=d)
         d /= self.dx
         return d
 
-    def _stc(self, X, hout):
+    def _stc(self, X, hout, trig=None):
+        """Eq. 17 rows about ``X`` into the loop buffers and ``h / h_scale`` into ``hout``: the paper's product
+        form, or the latched AoA bound of the PTR loop (:func:`gnc.guidance.problem.aoa_linearisation`, whose
+        trigger flags go into ``trig``)."""
         pr = self.problem
         sc = pr.scenario
-        stc_linearisation(X, self._atm, sc.q_max_pa, np.cos(np.radians(sc.alpha_max_deg)), pr.stc_scale,
-                          self.dx, self._stc_coef, self._stc_b, hout)
+        cos_a = np.cos(np.radians(sc.alpha_max_deg))
+        if self.algorithm == "ptr":
+            aoa_linearisation(X, self._atm, sc.q_max_pa, cos_a, pr.stc_scale, self.dx, self._latched,
+                              self._stc_coef, self._stc_b, hout, self._trig if trig is None else trig)
+        else:
+            stc_linearisation(X, self._atm, sc.q_max_pa, cos_a, pr.stc_scale, self.dx, self._stc_coef,
+                              self._stc_b, hout)
 
     def _merit(self, X, U, sigma, Gamma, ws, h_stc) -> tuple[float, float, float]:
+        """``(J, cost, worst relative defect)`` of a trajectory discretised in ``ws``."""
         pr = self.problem
         w = pr.weights
         cost = objective(pr, X, U, sigma, Gamma)
@@ -285,11 +174,13 @@ class SCvxGuidance:
         d_max = float(np.max(np.abs(d, out=self._d_abs)))
         return cost + w.w_nu * float(np.linalg.norm(d)) + stc_pen, cost, d_max
 
+    def _stc_violation(self, h_stc) -> float:
+        return float(np.max(h_stc)) if self.problem.settings.stc_enable else 0.0
+
     def _starting_reference(self, x0, xf, q0_fixed, reference):
         """``(X, U, sigma, Gamma)`` to start from: the cold guess or the given reference, pinned to ``x0``
         (attitude only if ``q0_fixed``); an error message if the reference is unusable."""
         pr = self.problem
-        s = pr.settings
         K = pr.K
         if reference is None:
             X, U, sigma = cold_guess(x0, xf, K, pr.scenario.tof_guess_s, pr.env.g0_m_s2,
@@ -304,11 +195,12 @@ class SCvxGuidance:
         pinned = np.ones(NX, dtype=bool)
         pinned[I_Q:I_Q + 4] = q0_fixed
         X[0, pinned] = x0[pinned]
-        sigma = float(np.clip(sigma, s.sigma_min_s, s.sigma_max_s))
+        lo, hi = pr.sigma_bounds(x0, xf)
+        sigma = float(np.clip(sigma, lo, hi))
         Gamma = np.linalg.norm(U, axis=1) if pr.case.lossless else None
         return X, U, sigma, Gamma
 
-    def _physical(self, sub: "SubSolution", out: "_Trajectory"):
+    def _physical(self, sub: SubSolution, out: _Trajectory):
         """Physical candidate ``(X, U, sigma, Gamma)`` of a sub-solution, written into ``out``'s arrays, with
         ``|nu|_2`` and ``sum beta``."""
         sc = self.problem.scaling
@@ -329,13 +221,24 @@ class SCvxGuidance:
         return float(np.max(np.add(nx, nu, out=nx)))
 
     def _next_radius(self, radius: float, rho: float, accepted: bool) -> float:
-        """Hard trust radius after the ratio test: halve on rejection or poor agreement, double on good."""
+        """Paper loop: hard trust radius after the ratio test: halve on rejection or poor agreement, double on
+        good."""
         s = self.problem.settings
         if not accepted or rho < s.rho_shrink:
             return max(radius / 2.0, s.trust_radius_min)
         if rho > s.rho_grow:
             return min(radius * 2.0, s.trust_radius_max)
         return radius
+
+    def _next_weight(self, w: float, rho: float, accepted: bool) -> float:
+        """PTR: weight of the quadratic trust-region term after the ratio test (the inverse of a radius)."""
+        s = self.problem.settings
+        f = s.ptr_weight_factor
+        if not accepted or rho < s.rho_shrink:
+            return min(w * f, s.ptr_weight_max)
+        if rho > s.rho_grow:
+            return max(w / f, s.ptr_weight_min)
+        return w
 
     def _update_cax(self, X) -> bool:
         """Re-evaluate Eq. 31 on ``X``; True if any node's c_ax moved by more than ``tol_cax``."""
@@ -345,10 +248,13 @@ class SCvxGuidance:
         return moved
 
     # ------------------------------------------------------------------ assembly
-    def _assemble(self, inst: _Instance, ws: Workspace, X, U, sigma, Gamma, x0, xf, radius):
+    def _assemble(self, inst: SolverInstance, ws: Workspace, X, U, sigma, Gamma, x0, xf, radius):
+        """Write the subproblem about ``(X, U, sigma)`` into ``inst``; ``radius`` is the hard radius (paper) or
+        the weight of the quadratic trust-region term (ptr)."""
         pr = self.problem
         L = inst.layout
         sc = pr.scaling
+        ptr = self.algorithm == "ptr"
         dx, du, ds = self.dx, sc.u, sc.sigma
         data, b, c = inst.data, inst.b, inst.c
         Xh = np.divide(X, dx, out=self._Xh)
@@ -366,10 +272,12 @@ class SCvxGuidance:
             self._stc(X, self._stc_h)
             data[L.pSTC] = self._stc_coef
             b[L.r_stc] = self._stc_b
-        # trust regions, Eq. 19
-        b[L.r_radius] = radius
+        # trust regions, Eq. 19, and the sigma bounds of this solve
+        b[L.r_radius] = _PTR_RADIUS if ptr else radius
         b[L.r_sig_tr] = sigma / ds
         b[L.r_sig_tr + 1] = -sigma / ds
+        b[L.r_sig_b] = self._sig_bounds[1] / ds
+        b[L.r_sig_b + 1] = -self._sig_bounds[0] / ds
         np.negative(Xh, out=inst.b_trx)
         np.negative(Uh, out=inst.b_tru)
         if L.st.slew:
@@ -392,42 +300,69 @@ class SCvxGuidance:
             c[L.c_thrust_cols] += w_u * (sigma / ds) * trapezoid_weights(pr.K)
             c[L.isig] += w_u * usage(pr, U, Gamma)
         c[L.is_nu] = w.w_nu
-        c[L.is_D] = w.w_delta
-        c[L.idsig] = w.w_delta_sigma
         if L.st.stc:
             c[L.ibeta] = pr.settings.stc_buffer_weight
+        if ptr:     # w_tr |z - z_bar|^2 = w_tr z'z - 2 w_tr z_bar'z + const  (P = 2 w_tr I, backend)
+            inst.set_ptr_weight(radius)
+            c[L.iX] -= 2.0 * radius * Xh
+            c[L.iU] -= 2.0 * radius * Uh
+            c[L.isig] -= 2.0 * radius * pr.settings.ptr_sigma_factor * sigma / ds
+        else:
+            c[L.is_D] = w.w_delta
+            c[L.idsig] = w.w_delta_sigma
 
     # ------------------------------------------------------------------ main loop
     def solve(self, x0: np.ndarray, q0_fixed: bool = False, reference=None, budget_s: float | None = None,
               xf: np.ndarray | None = None) -> GuidanceResult:
+        """Run the loop from ``x0`` (cold guess, or ``reference = (X, U, sigma)``) to ``xf``.
+
+        Parameters
+        ----------
+        x0 : (14,) current state (physical); its attitude is imposed only with ``q0_fixed``.
+        q0_fixed : bool
+            Initial attitude (and roll rate) fixed (re-plans) or free (first plan, paper).
+        reference : tuple, optional
+            Warm start ``(X (K,14), U (K,3), sigma)``.
+        budget_s : float, optional
+            Wall-clock budget (default ``time_budget_s`` of the settings).
+        xf : (14,) target state, optional (default: the scenario's).
+
+        Returns
+        -------
+        GuidanceResult
+        """
         t_start = time.perf_counter()
         pr = self.problem
         s = pr.settings
-        K = pr.K
         budget = s.time_budget_s if budget_s is None else budget_s
         x0 = np.asarray(x0, dtype=float)
         xf = pr.final_state() if xf is None else np.asarray(xf, dtype=float)
         problem_msg = self._check_inputs(x0, xf, budget)
         if problem_msg:
-            return self._result("invalid-input", problem_msg, None, [], t_start)
-
+            return self._result("invalid-input", problem_msg, None, [], t_start, None)
+        self._sig_bounds = pr.sigma_bounds(x0, xf)
         start = self._starting_reference(x0, xf, q0_fixed, reference)
         if isinstance(start, str):
-            return self._result("invalid-input", start, None, [], t_start)
+            return self._result("invalid-input", start, None, [], t_start, None)
         ref, spare = self._traj
         X, U, sigma, Gamma = ref.load(*start)
 
         inst = self.instance(q0_fixed)
         L = inst.layout
+        ptr = self.algorithm == "ptr"
         ws_ref, ws_cand = self._ws
         if self.cax_function is not None:
             self.cax[:] = self.cax_function(X)
         t0 = time.perf_counter()
         discretize(ws_ref, X, U, sigma, self.cax, pr.params, s.integration_substeps)
         t_disc = time.perf_counter() - t0
+        self._latched[:] = 0.0
         self._stc(X, self._stc_h)
         J_ref, _, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
-        radius = s.trust_radius_init if reference is None else s.trust_radius_warm
+        if ptr:
+            radius = s.ptr_weight if reference is None else s.ptr_weight_warm
+        else:
+            radius = s.trust_radius_init if reference is None else s.trust_radius_warm
         history: list[IterationRecord] = []
         status, msg = "max-iterations", f"no convergence in {s.max_iterations} iterations"
         for it in range(1, s.max_iterations + 1):
@@ -435,8 +370,15 @@ class SCvxGuidance:
             if left <= 0:
                 status, msg = "budget-exceeded", f"wall-clock budget of {budget:.3g} s used up"
                 break
+            if ptr and (reference is not None or it > s.stc_latch_after):
+                # the reference's and the last candidate's triggered nodes (see problem.aoa_linearisation)
+                np.maximum(self._latched, self._trig, out=self._latched)
+                if history:
+                    np.maximum(self._latched, self._trig_cand, out=self._latched)
             t0 = time.perf_counter()
             self._assemble(inst, ws_ref, X, U, sigma, Gamma, x0, xf, radius)
+            if ptr and L.st.stc:    # the AoA rows may have grown: the reference's merit on the same rows
+                J_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)[0]
             t_asm = time.perf_counter() - t0
             t0 = time.perf_counter()
             # far from convergence a loose subproblem is enough; the last iterations are solved tightly
@@ -453,9 +395,9 @@ class SCvxGuidance:
                                                               q0_fixed), tol, sub)
             sstat = sub.status
             if not sub.usable:
-                rec = IterationRecord(it, np.nan, np.nan, np.nan, np.nan, False, np.nan, np.nan, np.nan, radius,
-                                      sigma, sstat, sub.iterations, t_disc, t_asm, t_sol, sub.solve_time_s)
-                history.append(rec)
+                nan = float("nan")
+                history.append(IterationRecord(it, nan, nan, nan, nan, False, nan, nan, nan, radius, sigma, sstat,
+                                               sub.iterations, t_disc, t_asm, t_sol, sub.solve_time_s))
                 if "MaxTime" in sstat:
                     status, msg = "budget-exceeded", "wall-clock budget used up inside the solver"
                 else:
@@ -467,7 +409,7 @@ class SCvxGuidance:
             t0 = time.perf_counter()
             discretize(ws_cand, Xc, Uc, sig_c, self.cax, pr.params, s.integration_substeps)
             t_disc_c = time.perf_counter() - t0
-            self._stc(Xc, self._stc_h_cand)
+            self._stc(Xc, self._stc_h_cand, self._trig_cand)
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
             model_c = objective_model(pr, Xc, Uc, sig_c, Gc, sigma, usage(pr, U, Gamma))
             L_c = model_c + pr.weights.w_nu * nu_norm + pr.settings.stc_buffer_weight * beta_sum * L.st.stc
@@ -476,22 +418,20 @@ class SCvxGuidance:
             rho = actual / pred if abs(pred) > 1e-12 else (1.0 if actual >= -1e-12 else -1.0)
             step = self._step(Xc, Uc, X, U)
             dsig = abs(sig_c - sigma) / max(sigma, 1e-9)
-            accepted = rho >= s.rho_reject
+            accepted = bool(rho >= s.rho_reject)
             history.append(IterationRecord(it, cost_c, J_c, L_c, rho, accepted, nu_norm, dmax, step, radius,
                                            sig_c, sstat, sub.iterations, t_disc + t_disc_c, t_asm, t_sol,
-                                           sub.solve_time_s))
+                                           sub.solve_time_s, self._stc_violation(self._stc_h_cand)))
             t_disc = 0.0
-            radius = self._next_radius(radius, rho, accepted)
+            w_used = radius
+            radius = self._next_weight(radius, rho, accepted) if ptr else self._next_radius(radius, rho, accepted)
             if accepted:
                 X, U, sigma, Gamma, J_ref, d_ref = Xc, Uc, sig_c, Gc, J_c, dmax
                 ws_ref, ws_cand = ws_cand, ws_ref
                 ref, spare = spare, ref
                 self._stc_h, self._stc_h_cand = self._stc_h_cand, self._stc_h
-            # a small step only means convergence while the trust region is not what keeps it small
-            still = accepted and step < s.tol_step and dsig < s.tol_sigma and step < 0.5 * history[-1].trust_radius
-            stalled = (still and dmax < s.tol_virtual_stall and len(history) > 1
-                       and dmax > 0.9 * history[-2].defect_max)
-            if still and (dmax < s.tol_virtual or stalled):
+                self._trig, self._trig_cand = self._trig_cand, self._trig
+            if accepted and self._stationary(step, dsig, w_used) and dmax < s.tol_virtual:
                 if self.cax_function is not None and self._update_cax(X):
                     # Eq. 31: c_ax moved with the converged trajectory -- re-linearise and go on
                     t0 = time.perf_counter()
@@ -499,42 +439,51 @@ class SCvxGuidance:
                     t_disc = time.perf_counter() - t0
                     J_ref, _, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
                     continue
-                status, msg = "converged", (f"converged in {it} iterations" if dmax < s.tol_virtual else
-                                            f"converged in {it} iterations (defects stalled at {dmax:.1e})")
+                status, msg = "converged", f"converged in {it} iterations"
                 break
-            if not accepted and history[-1].trust_radius <= s.trust_radius_min:
+            if not ptr and not accepted and history[-1].trust_radius <= s.trust_radius_min:
                 # rejected at the smallest radius: the same subproblem would come back -- stop here
-                if d_ref < s.tol_virtual_stall:
-                    status, msg = "converged", (f"converged in {it} iterations (stalled at the minimum trust "
-                                                f"radius, defects {d_ref:.1e})")
-                else:
-                    status, msg = "max-iterations", (f"stalled at the minimum trust radius after {it} "
-                                                     f"iterations with defects {d_ref:.1e}")
+                status, msg = "max-iterations", (f"stalled at the minimum trust radius after {it} iterations "
+                                                 f"with defects {d_ref:.1e}")
                 break
         self._ws = [ws_ref, ws_cand]
         self._traj = [ref, spare]
         # the result owns its arrays (the loop buffers are re-used by the next solve)
         return self._result(status, msg, (X.copy(), U.copy(), None if Gamma is None else Gamma.copy(), sigma),
-                            history, t_start)
+                            history, t_start, ws_ref)
+
+    def _stationary(self, step: float, dsig: float, weight: float) -> bool:
+        """The step test of convergence.  Paper: a small step only counts while the hard radius is not what
+        keeps it small.  PTR: the step of a quadratic trust region shrinks as its weight grows, so the step is
+        measured at the nominal weight (``step * w / ptr_weight``) -- a stiff weight cannot fake stationarity."""
+        s = self.problem.settings
+        if self.algorithm == "ptr":
+            step = step * max(1.0, weight / s.ptr_weight)
+            dsig = dsig * max(1.0, weight / s.ptr_weight)
+            return step < s.tol_step and dsig < s.tol_sigma
+        return step < s.tol_step and dsig < s.tol_sigma and step < 0.5 * weight
 
     # ------------------------------------------------------------------ one subproblem, exposed
     def first_subproblem(self, x0, q0_fixed: bool = False, reference=None, radius: float | None = None,
-                         xf=None) -> "Subproblem":
+                         xf=None) -> Subproblem:
         """Linearise about the cold guess (or ``reference``), assemble, and return a snapshot of the SOCP.
 
         The snapshot carries both the assembled Clarabel data and the scaled discrete model it came from, so
         an independent formulation (tests, the CVXPY baselines in ``bench/``) can be built from the same
-        matrices and compared with :meth:`Subproblem.solve_clarabel`.
+        matrices and compared with :meth:`Subproblem.solve_clarabel`.  ``radius``: the hard radius (paper) or
+        the quadratic trust-region weight (ptr); default the settings' cold value.
         """
         pr = self.problem
         s = pr.settings
         x0 = np.asarray(x0, dtype=float)
         xf = pr.final_state() if xf is None else np.asarray(xf, dtype=float)
+        self._sig_bounds = pr.sigma_bounds(x0, xf)
         start = self._starting_reference(x0, xf, q0_fixed, reference)
         if isinstance(start, str):
             raise ValueError(start)
         X, U, sigma, Gamma = start
-        radius = s.trust_radius_init if radius is None else radius
+        if radius is None:
+            radius = s.ptr_weight if self.algorithm == "ptr" else s.trust_radius_init
         inst = self.instance(q0_fixed)
         ws = self._ws[0]
         if self.cax_function is not None:
@@ -543,20 +492,23 @@ class SCvxGuidance:
         self._assemble(inst, ws, X, U, sigma, Gamma, x0, xf, radius)
         return self._snapshot(inst, ws, X, U, sigma, Gamma, x0, xf, radius, q0_fixed)
 
-    def _snapshot(self, inst, ws, X, U, sigma, Gamma, x0, xf, radius, q0_fixed) -> "Subproblem":
+    def _snapshot(self, inst, ws, X, U, sigma, Gamma, x0, xf, radius, q0_fixed) -> Subproblem:
         """Copy of the assembled subproblem and of the scaled discrete model it was built from."""
         pr = self.problem
         sc = pr.scaling
+        ptr = self.algorithm == "ptr"
         return Subproblem(
             instance=inst, data=inst.data.copy(), b=inst.b.copy(), c=inst.c.copy(),
             A_hat=ws.A * self.dx[None, None, :] / self.dx[None, :, None],
             Bm_hat=ws.Bm * sc.u / self.dx[None, :, None], Bp_hat=ws.Bp * sc.u / self.dx[None, :, None],
             S_hat=ws.S * sc.sigma / self.dx[None, :], z_hat=ws.z / self.dx[None, :],
             X_bar=X / self.dx[None, :], U_bar=U / sc.u, Gamma_bar=None if Gamma is None else Gamma / sc.u,
-            sigma_bar=sigma / sc.sigma, x0=x0 / self.dx, xf=xf / self.dx, q0_fixed=q0_fixed, radius=radius,
+            sigma_bar=sigma / sc.sigma, x0=x0 / self.dx, xf=xf / self.dx, q0_fixed=q0_fixed,
+            radius=_PTR_RADIUS if ptr else radius,
             stc_coef=self._stc_coef.copy() if inst.layout.st.stc else np.zeros((pr.K, 8)),
             stc_b=self._stc_b.copy() if inst.layout.st.stc else np.zeros(pr.K),
-            problem=pr)
+            problem=pr, sigma_min_hat=self._sig_bounds[0] / sc.sigma, sigma_max_hat=self._sig_bounds[1] / sc.sigma,
+            ptr_weight=radius if ptr else 0.0)
 
     # ------------------------------------------------------------------ checks and packaging
     def _check_inputs(self, x0, xf, budget) -> str:
@@ -575,15 +527,23 @@ class SCvxGuidance:
             return "initial quaternion is not unit norm"
         return ""
 
-    def _result(self, status, msg, traj, history, t_start) -> GuidanceResult:
+    def _reintegration(self, ws: Workspace, X) -> tuple[float, dict]:
+        """Worst re-integrated defect of ``X`` discretised in ``ws``: relative, and per quantity (physical)."""
+        d = X[1:] - ws.x_prop
+        per = {name: float(np.max(np.linalg.norm(d[:, i:i + n], axis=1))) for name, i, n in _DEFECT_GROUPS}
+        return float(np.max(np.abs(d) / self.dx)), per
+
+    def _result(self, status, msg, traj, history, t_start, ws) -> GuidanceResult:
         pr = self.problem
         K = pr.K
         if traj is None:
             X, U, G, sigma = np.zeros((0, NX)), np.zeros((0, NU)), None, float("nan")
             t = np.zeros(0)
+            defect, per = float("nan"), {}
         else:
             X, U, G, sigma = traj
             t = np.linspace(0.0, sigma, K)
+            defect, per = self._reintegration(ws, X)
         timing = {
             "discretize": sum(h.t_discretize_s for h in history),
             "assemble": sum(h.t_assemble_s for h in history),
@@ -591,42 +551,5 @@ class SCvxGuidance:
             "clarabel": sum(h.t_clarabel_s for h in history),
             "total": time.perf_counter() - t_start,
         }
-        return GuidanceResult(status, msg, pr.case.name, K, t, X, U, G, float(sigma), len(history), history, timing)
-
-
-@dataclass
-class Subproblem:
-    """Snapshot of one assembled SCvx subproblem (scaled units, see :mod:`gnc.guidance.scaling`)."""
-    instance: _Instance = field(repr=False)
-    data: np.ndarray = field(repr=False)
-    b: np.ndarray = field(repr=False)
-    c: np.ndarray = field(repr=False)
-    A_hat: np.ndarray = field(repr=False)      # (K-1, 14, 14)
-    Bm_hat: np.ndarray = field(repr=False)     # (K-1, 14, 3)
-    Bp_hat: np.ndarray = field(repr=False)
-    S_hat: np.ndarray = field(repr=False)      # (K-1, 14)
-    z_hat: np.ndarray = field(repr=False)
-    X_bar: np.ndarray = field(repr=False)      # reference (K, 14)
-    U_bar: np.ndarray = field(repr=False)      # (K, 3)
-    Gamma_bar: np.ndarray | None = field(repr=False)
-    sigma_bar: float = 0.0
-    x0: np.ndarray = field(default=None, repr=False)
-    xf: np.ndarray = field(default=None, repr=False)
-    q0_fixed: bool = False
-    radius: float = 1.0
-    stc_coef: np.ndarray = field(default=None, repr=False)   # (K, 8) Eq. 17 rows over (r_x, v, q)
-    stc_b: np.ndarray = field(default=None, repr=False)      # (K,)
-    problem: GuidanceProblem = field(default=None, repr=False)
-
-    @property
-    def layout(self) -> Layout:
-        return self.instance.layout
-
-    def solve_clarabel(self, tol: float | None = None):
-        """Solve this snapshot with our own assembled Clarabel problem at gap/feasibility tolerance ``tol``
-        (default: the settings' ``solver_tol``); returns the Clarabel solution."""
-        inst = self.instance
-        inst.data[:] = self.data
-        inst.b[:] = self.b
-        inst.c[:] = self.c
-        return inst.solve(60.0, self.problem.settings.solver_tol if tol is None else tol)
+        return GuidanceResult(status, msg, pr.case.name, K, t, X, U, G, float(sigma), len(history), history, timing,
+                              defect, per, self.algorithm)

@@ -129,6 +129,7 @@ class Layout:
     r_stc: np.ndarray
     r_radius: np.ndarray
     r_sig_tr: int         # sigma - dsig <= sigma_bar ; -sigma - dsig <= -sigma_bar
+    r_sig_b: int          # sigma <= sigma_max ; -sigma <= -sigma_min (per solve, see scaling.sigma_bounds)
     r_trx: np.ndarray     # (K,) first row of the state trust-region cone
     r_tru: np.ndarray
     r_slew: np.ndarray    # lossless: (K-1) pairs; SCVx: first row of each slew cone
@@ -320,8 +321,6 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
     b0[r_om] = consts.omega_max_hat
     if not st.lossless:
         b0[r_tmax] = consts.t_max_hat
-    b0[r_sig_b] = consts.sigma_max_hat
-    b0[r_sig_b + 1] = -consts.sigma_min_hat
     c_thrust_cols = iG if st.lossless else isT
 
     return Layout(
@@ -332,7 +331,7 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
         pA=pos[cA], pBm=pos[cBm], pBp=pos[cBp], pS=pos[cS], qn_nodes=qn_nodes, pQN=pos[cQN],
         pTay=pos[cTay] if cTay.size else cTay, pSTC=pos[cSTC] if cSTC.size else cSTC,
         r_dyn=r_dyn, r_init=r_init, r_final=r_final, r_qn=r_qn, r_tay=r_tay, r_gam=r_g, r_stc=r_stc,
-        r_radius=r_radius, r_sig_tr=r_sig_tr, r_trx=r_trx, r_tru=r_tru, r_slew=r_slew,
+        r_radius=r_radius, r_sig_tr=r_sig_tr, r_sig_b=r_sig_b, r_trx=r_trx, r_tru=r_tru, r_slew=r_slew,
         c_thrust_cols=c_thrust_cols,
     )
 
@@ -348,8 +347,6 @@ class ProblemConstants:
     tan_glide: float
     tilt_cone: float       # sqrt((1 - cos theta_max) / 2)
     omega_max_hat: float
-    sigma_min_hat: float
-    sigma_max_hat: float
 
 
 # -------------------------------------------------------------------------------------------- assembly

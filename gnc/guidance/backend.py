@@ -1,0 +1,102 @@
+"""The Clarabel side of one problem structure: settings, cones, the value arrays and the re-used solver.
+
+:class:`SolverInstance` owns the layout of one :class:`gnc.guidance.socp.Structure`, the preallocated
+``A.data``, ``b``, ``c`` the loop writes into, the quadratic cost ``P`` and one ``clarabel.DefaultSolver``
+created once and ``update``-d every iteration (presolve, chordal decomposition and zero-dropping off, so the
+pattern never changes).
+
+``P`` is the quadratic trust-region term of the PTR algorithm (:mod:`gnc.guidance.scvx`): ``w_tr (|X - X_bar|^2 +
+|U - U_bar|^2 + (sigma - sigma_bar)^2)`` on the scaled variables, i.e. ``P = 2 w_tr I`` on the X, U and sigma
+columns (its linear part sits in ``c``).  Clarabel minimises ``x'Px / 2 + c'x`` over the same cones, so the
+subproblem stays a second-order cone program without an epigraph cone per node.  The paper's loop has no ``P``.
+"""
+from __future__ import annotations
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from gnc.guidance.socp import NONNEG, ZERO, Layout, build_layout, csc_matrix, new_values
+from gnc.models.dynamics import NU, NX
+
+
+def clarabel_settings(settings) -> "clarabel.DefaultSettings":
+    """Clarabel settings of the guidance (``gnc.config.Guidance``): updates allowed, tolerances from it."""
+    s = clarabel.DefaultSettings()
+    s.verbose = False
+    s.presolve_enable = False
+    s.chordal_decomposition_enable = False
+    s.input_sparse_dropzeros = False
+    tol = settings.solver_tol
+    s.tol_gap_abs = tol
+    s.tol_gap_rel = tol
+    s.tol_feas = tol
+    s.max_iter = settings.solver_max_iter
+    s.direct_solve_method = settings.solver_method
+    return s
+
+
+def clarabel_cones(layout: Layout) -> list:
+    """The cone list of ``layout`` as Clarabel cone objects."""
+    out = []
+    for kind, dim in layout.cones:
+        out.append(clarabel.ZeroConeT(dim) if kind == ZERO else
+                   clarabel.NonnegativeConeT(dim) if kind == NONNEG else clarabel.SecondOrderConeT(dim))
+    return out
+
+
+def trust_columns(layout: Layout) -> np.ndarray:
+    """Variables under the quadratic trust region: X, U and sigma (Gamma is a slack, nothing is linearised
+    in it)."""
+    return np.concatenate([layout.iX.ravel(), layout.iU.ravel(), [layout.isig]]).astype(np.int64)
+
+
+class SolverInstance:
+    """Layout + value arrays + the Clarabel solver of one problem structure."""
+
+    def __init__(self, problem, q0_fixed: bool):
+        self.layout = build_layout(problem.structure(q0_fixed), problem.consts)
+        self.data, self.b, self.c = new_values(self.layout)
+        self.A = csc_matrix(self.layout, self.data)
+        L = self.layout
+        self.quadratic = problem.settings.algorithm == "ptr"
+        self.tr_cols = trust_columns(L)
+        if self.quadratic:
+            n = L.n
+            self.P = sp.csc_matrix((np.zeros(self.tr_cols.size), (self.tr_cols, self.tr_cols)), shape=(n, n))
+            self.P.sort_indices()
+        else:
+            self.P = sp.csc_matrix((L.n, L.n))
+        self.ptr_weight = 0.0
+        self.sigma_factor = problem.settings.ptr_sigma_factor
+        self.cones = clarabel_cones(L)
+        self.settings = clarabel_settings(problem.settings)
+        # views of b: the centre rows of the trust-region cones (Eq. 19), one block of 1 + n rows per node
+        self.b_trx = self.b[L.r_trx[0]:L.r_trx[0] + L.st.K * (1 + NX)].reshape(L.st.K, 1 + NX)[:, 1:]
+        self.b_tru = self.b[L.r_tru[0]:L.r_tru[0] + L.st.K * (1 + NU)].reshape(L.st.K, 1 + NU)[:, 1:]
+        assert np.all(np.diff(L.r_trx) == 1 + NX) and np.all(np.diff(L.r_tru) == 1 + NU)
+        self.solver = None
+        self.setups = 0
+        self._p_dirty = True
+
+    def set_ptr_weight(self, w: float) -> None:
+        """Weight of the quadratic trust-region term (``P = 2 w I`` on :func:`trust_columns`)."""
+        if self.quadratic and w != self.ptr_weight:
+            self.P.data[:] = 2.0 * w
+            self.P.data[-1] = 2.0 * w * self.sigma_factor
+            self.ptr_weight = float(w)
+            self._p_dirty = True
+
+    def solve(self, time_limit: float, tol: float | None = None):
+        self.settings.time_limit = max(time_limit, 1e-3)
+        if tol is not None:
+            self.settings.tol_gap_abs = self.settings.tol_gap_rel = self.settings.tol_feas = tol
+        if self.solver is None or not self.solver.is_data_update_allowed():
+            self.solver = clarabel.DefaultSolver(self.P, self.c, self.A, self.b, self.cones, self.settings)
+            self.setups += 1
+        elif self.quadratic and self._p_dirty:
+            self.solver.update(P=self.P.data, q=self.c, A=self.data, b=self.b, settings=self.settings)
+        else:
+            self.solver.update(q=self.c, A=self.data, b=self.b, settings=self.settings)
+        self._p_dirty = False
+        return self.solver.solve()
