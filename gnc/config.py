@@ -318,6 +318,15 @@ class Guidance:
     rho_reject: float = 0.0            # ratio test thresholds (actual / predicted reduction)
     rho_shrink: float = 0.25
     rho_grow: float = 0.7
+    # The paper algorithm's own scaling and stall rule, kept so that it reproduces the Table 1 runs of earlier
+    # versions bit for bit; the PTR algorithm derives all of these from the problem (gnc.guidance.scaling) and
+    # never calls a stall converged.  A paper stall counts as converged under tol_virtual_stall (scaled).
+    scale_length_m: float = 1.0e4
+    scale_speed_m_s: float = 1.0e3
+    scale_omega_rad_s: float = 0.5
+    sigma_min_s: float = 5.0
+    sigma_max_s: float = 300.0
+    tol_virtual_stall: float = 1e-4
     # SCP algorithm (gnc.guidance.scvx): "ptr" -- penalised trust region with a quadratic trust-region term
     # (Reynolds, Malyuta et al. 2022; the default), or "paper" -- the paper's Eqs. 19-21 penalised linear trust
     # region with the ratio-tested hard radius (reproduces Table 1 as it ran before)
@@ -330,7 +339,14 @@ class Guidance:
     ptr_weight_min: float = 1e-3
     ptr_weight_max: float = 1e4
     ptr_weight_factor: float = 2.0
-    ptr_sigma_factor: float = 1.0      # the sigma term's weight relative to the states' and controls'
+    # fidelity of a PTR step: its candidate's worst re-integrated defect per unit of (scaled) step.  Above
+    # ptr_fidelity_max the linearisation did not hold over the step: rejected, weight up; under
+    # ptr_fidelity_relax it held well: weight down
+    ptr_fidelity_max: float = 0.1
+    ptr_fidelity_relax: float = 0.02
+    ptr_rho_relax: float = 0.25
+    ptr_sigma_factor: float = 1.0
+    ptr_attitude_factor: float = 1.0   # the quaternion's and rates' weight relative to the other states'       # the sigma term's weight relative to the states' and controls'
     solver_tol: float = 1e-6           # Clarabel gap/feasibility tolerances near convergence
     solver_tol_coarse: float = 1e-4    # ... while the SCvx step is still large (first iteration included)
     coarse_step_factor: float = 10.0   # "large": step > coarse_step_factor * tol_step
@@ -360,6 +376,7 @@ class Guidance:
                  "trust_radius_warm: need min <= warm <= max")
         _require(self.rho_reject <= self.rho_shrink < self.rho_grow <= 1.0,
                  "ratio thresholds: need rho_reject <= rho_shrink < rho_grow <= 1")
+        _require(0 < self.sigma_min_s < self.sigma_max_s, "sigma bounds: need 0 < sigma_min_s < sigma_max_s")
         _require(self.algorithm in ALGORITHMS,
                  f"algorithm: unknown SCP algorithm {self.algorithm!r} (expected one of {', '.join(ALGORITHMS)})")
         _require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max

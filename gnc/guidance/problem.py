@@ -47,7 +47,11 @@ class GuidanceProblem:
         self.params = pack_params(self.vehicle, self.env)
         eng = self.vehicle.engine
         s = self.settings
-        self.scaling = Scaling.for_problem(self.vehicle, self.scenario)
+        if s.algorithm == "ptr":
+            self.scaling = Scaling.for_problem(self.vehicle, self.scenario)
+        else:       # the paper loop's fixed scaling (reproduces Table 1 of earlier versions)
+            self.scaling = Scaling.from_values(self.vehicle.mass.wet_mass_kg, s.scale_length_m, s.scale_speed_m_s,
+                                               s.scale_omega_rad_s, eng.thrust_max_n, self.scenario.tof_guess_s)
         sc = self.scaling
         tilt = np.radians(self.vehicle.limits.tilt_max_deg)
         self.consts = ProblemConstants(
@@ -83,7 +87,10 @@ class GuidanceProblem:
         return self.scenario.q_max_pa * float(self.scaling.x[I_V])
 
     def sigma_bounds(self, x0: np.ndarray, xf: np.ndarray) -> tuple[float, float]:
-        """Time-of-flight bounds (s) of a solve from ``x0`` to ``xf`` (:func:`gnc.guidance.scaling.sigma_bounds`)."""
+        """Time-of-flight bounds (s) of a solve from ``x0`` to ``xf``: :func:`gnc.guidance.scaling.sigma_bounds`
+        (PTR), or the paper loop's fixed ``sigma_min_s`` / ``sigma_max_s``."""
+        if self.settings.algorithm != "ptr":
+            return self.settings.sigma_min_s, self.settings.sigma_max_s
         return sigma_bounds(x0, xf, self.vehicle, self.env.g0_m_s2)
 
     def final_state(self) -> np.ndarray:

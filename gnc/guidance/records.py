@@ -68,6 +68,7 @@ class SubSolution:
     iterations: int
     solve_time_s: float
     objective: float = float("nan")
+    z: np.ndarray | None = field(default=None, repr=False)   # the whole primal vector, when the solver gives it
 
 
 def block(z: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -85,7 +86,7 @@ def clarabel_subsolution(L: Layout, sol) -> SubSolution:
         status, usable, block(z, L.iX), block(z, L.iU), block(z, L.iG) if L.st.lossless else None,
         float(z[L.isig]), float(np.linalg.norm(virtual_control(L, sol.s))),
         float(np.sum(z[L.ibeta])) if L.st.stc else 0.0, int(sol.iterations), float(sol.solve_time),
-        float(sol.obj_val))
+        float(sol.obj_val), z)
 
 
 @dataclass

@@ -45,8 +45,14 @@ def _slerp(q0, q1, s):
 
 
 def cold_guess(x0: np.ndarray, xf: np.ndarray, K: int, tof_s: float, g0: float, m_dry: float,
-               q0_fixed: bool, thrust_max: float):
-    """Straight-line initial reference ``(X (K,14), U (K,3), sigma)``."""
+               q0_fixed: bool, thrust_max: float, engine_first: bool = True):
+    """Straight-line initial reference ``(X (K,14), U (K,3), sigma)``.
+
+    ``engine_first``: the body's ``-x_B`` along the guessed velocity (an atmosphere: fly with the flow);
+    otherwise (vacuum) ``x_B`` along the thrust the straight line needs, ``m (dv/dt - g)``, so the engine
+    points where it has to push.  Thrust magnitude: the weight (engine first) or that thrust, clipped to
+    ``[0, T_max]``; the attitude starts at ``x0``'s when ``q0_fixed`` and ends at ``xf``'s.
+    """
     tau = np.linspace(0.0, 1.0, K)
     X = np.zeros((K, NX))
     X[:, I_R:I_R + 3] = (1 - tau)[:, None] * x0[I_R:I_R + 3] + tau[:, None] * xf[I_R:I_R + 3]
@@ -54,14 +60,24 @@ def cold_guess(x0: np.ndarray, xf: np.ndarray, K: int, tof_s: float, g0: float, 
     m_end = 0.5 * (x0[I_M] + m_dry)
     X[:, I_M] = (1 - tau) * x0[I_M] + tau * m_end
     qf = xf[I_Q:I_Q + 4]
-    q_start = x0[I_Q:I_Q + 4] if q0_fixed else _quat_engine_first(x0[I_V:I_V + 3], qf)
-    for k in range(K):
-        q_flow = _quat_engine_first(X[k, I_V:I_V + 3], qf)
-        q_k = _slerp(q_start, q_flow, min(1.0, 4.0 * tau[k])) if k > 0 else q_start
-        X[k, I_Q:I_Q + 4] = _slerp(q_k, qf, tau[k] ** 2)
+    accel = (xf[I_V:I_V + 3] - x0[I_V:I_V + 3]) / tof_s - np.array([-g0, 0.0, 0.0])   # dv/dt - g
+    if engine_first:
+        q_start = x0[I_Q:I_Q + 4] if q0_fixed else _quat_engine_first(x0[I_V:I_V + 3], qf)
+        for k in range(K):
+            q_flow = _quat_engine_first(X[k, I_V:I_V + 3], qf)
+            q_k = _slerp(q_start, q_flow, min(1.0, 4.0 * tau[k])) if k > 0 else q_start
+            X[k, I_Q:I_Q + 4] = _slerp(q_k, qf, tau[k] ** 2)
+    else:
+        q_push = _quat_engine_first(-accel, qf)
+        q_start = x0[I_Q:I_Q + 4] if q0_fixed else q_push
+        for k in range(K):
+            X[k, I_Q:I_Q + 4] = _slerp(_slerp(q_start, q_push, min(1.0, 4.0 * tau[k])), qf, tau[k] ** 2)
     X[:, I_W:I_W + 3] = (1 - tau)[:, None] * x0[I_W:I_W + 3]
     U = np.zeros((K, NU))
-    U[:, 0] = np.clip(X[:, I_M] * g0, 0.0, thrust_max)
+    if engine_first:
+        U[:, 0] = np.clip(X[:, I_M] * g0, 0.0, thrust_max)
+    else:
+        U[:, 0] = np.clip(X[:, I_M] * np.linalg.norm(accel), 0.0, thrust_max)
     return X, U, float(tof_s)
 
 

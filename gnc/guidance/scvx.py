@@ -49,6 +49,8 @@ from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_ATM, P_HSCALE
 
 # hard radius of the PTR subproblem: the Eq. 19 rows stay in the layout, inactive (the quadratic term rules)
 _PTR_RADIUS = 1.0e3
+import os
+_DEBUG = bool(os.environ.get("GDEBUG"))
 # re-integrated defects reported per quantity: (name, first state index, size)
 _DEFECT_GROUPS = (("mass_kg", I_M, 1), ("position_m", I_R, 3), ("velocity_m_s", I_V, 3),
                   ("quaternion", I_Q, 4), ("omega_rad_s", I_W, 3))
@@ -122,7 +124,8 @@ class SCvxGuidance:
         pr = self.problem
         x0, q0_fixed = pr.initial_state()
         X, U, sigma = cold_guess(x0, pr.final_state(), pr.K, pr.scenario.tof_guess_s, pr.env.g0_m_s2,
-                                 pr.vehicle.mass.dry_mass_kg, q0_fixed, pr.vehicle.engine.thrust_max_n)
+                                 pr.vehicle.mass.dry_mass_kg, q0_fixed, pr.vehicle.engine.thrust_max_n,
+                                 pr.env.atmosphere != "none")
         discretize(self._ws[1], X, U, sigma, self.cax, pr.params, 1)
         self._stc(X, self._stc_h_cand)
         inst = self.instance(q0_fixed)
@@ -174,6 +177,19 @@ class SCvxGuidance:
         d_max = float(np.max(np.abs(d, out=self._d_abs)))
         return cost + w.w_nu * float(np.linalg.norm(d)) + stc_pen, cost, d_max
 
+    def _model_penalties(self, inst: SolverInstance, z: np.ndarray) -> tuple[float, float]:
+        """``(|nu|_2, sum max(h_lin, 0))`` of the linear model at the sub-solution ``z``, from the constraint
+        rows themselves rather than the solver's slacks: an interior-point slack carries the solver's tolerance,
+        which the large weights of the exact penalties would turn into a predicted merit off by more than the
+        step's gain (guarded by ``tests/unit/gnc/guidance/test_ptr.py``)."""
+        L = inst.layout
+        r = inst.b - inst.A @ z
+        nu = r[L.r_dyn[0]:L.r_dyn[0] + NX * (L.st.K - 1)]
+        beta = 0.0
+        if L.st.stc:
+            beta = float(np.sum(np.maximum(z[L.ibeta] - r[L.r_stc], 0.0)))
+        return float(np.linalg.norm(nu)), beta
+
     def _stc_violation(self, h_stc) -> float:
         return float(np.max(h_stc)) if self.problem.settings.stc_enable else 0.0
 
@@ -184,7 +200,8 @@ class SCvxGuidance:
         K = pr.K
         if reference is None:
             X, U, sigma = cold_guess(x0, xf, K, pr.scenario.tof_guess_s, pr.env.g0_m_s2,
-                                     pr.vehicle.mass.dry_mass_kg, q0_fixed, pr.vehicle.engine.thrust_max_n)
+                                     pr.vehicle.mass.dry_mass_kg, q0_fixed, pr.vehicle.engine.thrust_max_n,
+                                     pr.env.atmosphere != "none")
         else:
             X, U, sigma = (np.array(reference[0], dtype=float), np.array(reference[1], dtype=float),
                            float(reference[2]))
@@ -230,13 +247,16 @@ class SCvxGuidance:
             return min(radius * 2.0, s.trust_radius_max)
         return radius
 
-    def _next_weight(self, w: float, rho: float, accepted: bool) -> float:
-        """PTR: weight of the quadratic trust-region term after the ratio test (the inverse of a radius)."""
+    def _next_weight(self, w: float, fidelity: float, rho: float, accepted: bool) -> float:
+        """PTR: weight of the quadratic trust-region term after the step (the inverse of a radius): stiffer
+        after a rejected candidate or a rise of the nonlinear merit (``rho < 0``: the iterates would cycle),
+        looser after a step whose linearisation held well and whose merit fell by ``ptr_rho_relax`` of the
+        prediction or more."""
         s = self.problem.settings
         f = s.ptr_weight_factor
-        if not accepted or rho < s.rho_shrink:
+        if not accepted or not rho >= 0.0:
             return min(w * f, s.ptr_weight_max)
-        if rho > s.rho_grow:
+        if fidelity < s.ptr_fidelity_relax and rho > s.ptr_rho_relax:
             return max(w / f, s.ptr_weight_min)
         return w
 
@@ -304,9 +324,11 @@ class SCvxGuidance:
             c[L.ibeta] = pr.settings.stc_buffer_weight
         if ptr:     # w_tr |z - z_bar|^2 = w_tr z'z - 2 w_tr z_bar'z + const  (P = 2 w_tr I, backend)
             inst.set_ptr_weight(radius)
-            c[L.iX] -= 2.0 * radius * Xh
+            f = inst.tr_factor
+            nxk = L.st.K * NX
+            c[L.iX] -= 2.0 * radius * f[:nxk].reshape(L.st.K, NX) * Xh
             c[L.iU] -= 2.0 * radius * Uh
-            c[L.isig] -= 2.0 * radius * pr.settings.ptr_sigma_factor * sigma / ds
+            c[L.isig] -= 2.0 * radius * f[-1] * sigma / ds
         else:
             c[L.is_D] = w.w_delta
             c[L.idsig] = w.w_delta_sigma
@@ -404,6 +426,8 @@ class SCvxGuidance:
                     status, msg = "solver-failed", f"the subproblem solver returned {sstat} at iteration {it}"
                 break
             Xc, Uc, sig_c, Gc, nu_norm, beta_sum = self._physical(sub, spare)
+            if ptr and sub.z is not None:
+                nu_norm, beta_sum = self._model_penalties(inst, sub.z)
             # candidate evaluation: discretise there (re-used as the next linearisation if accepted).  The
             # aero-aware c_ax (Eq. 31) stays lagged at the reference during the ratio test, as in the paper.
             t0 = time.perf_counter()
@@ -414,24 +438,40 @@ class SCvxGuidance:
             model_c = objective_model(pr, Xc, Uc, sig_c, Gc, sigma, usage(pr, U, Gamma))
             L_c = model_c + pr.weights.w_nu * nu_norm + pr.settings.stc_buffer_weight * beta_sum * L.st.stc
             pred = J_ref - L_c
+            if _DEBUG:
+                print(f"DBG it={it} J_ref={J_ref:.6f} L_c={L_c:.6f} J_c={J_c:.6f} model_c={model_c:.6f} cost_c={cost_c:.6f} nu={nu_norm:.2e} beta={beta_sum:.2e}")
             actual = J_ref - J_c
             rho = actual / pred if abs(pred) > 1e-12 else (1.0 if actual >= -1e-12 else -1.0)
             step = self._step(Xc, Uc, X, U)
             dsig = abs(sig_c - sigma) / max(sigma, 1e-9)
-            accepted = bool(rho >= s.rho_reject)
+            if ptr:
+                # the trust region is there to keep the linear model valid: judge the step by its own
+                # linearisation error, the candidate's re-integrated defect per unit of step (not by the merit,
+                # whose defect term turns over with every step, see _next_weight)
+                # (the part of the defect the subproblem did not plan for: its own virtual control bounds the rest)
+                fidelity = max(dmax - nu_norm, 0.0) / max(step, 1e-12)
+                accepted = bool(np.isfinite(fidelity) and fidelity <= s.ptr_fidelity_max)
+            else:
+                fidelity = rho
+                accepted = bool(rho >= s.rho_reject)
             history.append(IterationRecord(it, cost_c, J_c, L_c, rho, accepted, nu_norm, dmax, step, radius,
                                            sig_c, sstat, sub.iterations, t_disc + t_disc_c, t_asm, t_sol,
                                            sub.solve_time_s, self._stc_violation(self._stc_h_cand)))
             t_disc = 0.0
             w_used = radius
-            radius = self._next_weight(radius, rho, accepted) if ptr else self._next_radius(radius, rho, accepted)
+            radius = self._next_weight(radius, fidelity, rho, accepted) if ptr else self._next_radius(radius, rho, accepted)
             if accepted:
                 X, U, sigma, Gamma, J_ref, d_ref = Xc, Uc, sig_c, Gc, J_c, dmax
                 ws_ref, ws_cand = ws_cand, ws_ref
                 ref, spare = spare, ref
                 self._stc_h, self._stc_h_cand = self._stc_h_cand, self._stc_h
                 self._trig, self._trig_cand = self._trig_cand, self._trig
-            if accepted and self._stationary(step, dsig, w_used) and dmax < s.tol_virtual:
+            still = accepted and self._stationary(step, dsig, w_used)
+            # paper loop only: accepted steps that no longer move while the defects stall under
+            # tol_virtual_stall (its Table 1 behaviour); PTR never calls a stall converged
+            stalled = (not ptr and still and dmax < s.tol_virtual_stall and len(history) > 1
+                       and dmax > 0.9 * history[-2].defect_max)
+            if still and (dmax < s.tol_virtual or stalled):
                 if self.cax_function is not None and self._update_cax(X):
                     # Eq. 31: c_ax moved with the converged trajectory -- re-linearise and go on
                     t0 = time.perf_counter()
@@ -439,12 +479,17 @@ class SCvxGuidance:
                     t_disc = time.perf_counter() - t0
                     J_ref, _, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
                     continue
-                status, msg = "converged", f"converged in {it} iterations"
+                status, msg = "converged", (f"converged in {it} iterations" if dmax < s.tol_virtual else
+                                            f"converged in {it} iterations (defects stalled at {dmax:.1e})")
                 break
             if not ptr and not accepted and history[-1].trust_radius <= s.trust_radius_min:
                 # rejected at the smallest radius: the same subproblem would come back -- stop here
-                status, msg = "max-iterations", (f"stalled at the minimum trust radius after {it} iterations "
-                                                 f"with defects {d_ref:.1e}")
+                if d_ref < s.tol_virtual_stall:
+                    status, msg = "converged", (f"converged in {it} iterations (stalled at the minimum trust "
+                                                f"radius, defects {d_ref:.1e})")
+                else:
+                    status, msg = "max-iterations", (f"stalled at the minimum trust radius after {it} "
+                                                     f"iterations with defects {d_ref:.1e}")
                 break
         self._ws = [ws_ref, ws_cand]
         self._traj = [ref, spare]
