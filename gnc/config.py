@@ -328,25 +328,22 @@ class Guidance:
     sigma_max_s: float = 300.0
     tol_virtual_stall: float = 1e-4
     # SCP algorithm (gnc.guidance.scvx): "ptr" -- penalised trust region with a quadratic trust-region term
-    # (Reynolds, Malyuta et al. 2022; the default), or "paper" -- the paper's Eqs. 19-21 penalised linear trust
-    # region with the ratio-tested hard radius (reproduces Table 1 as it ran before)
-    algorithm: str = "ptr"
+    # (Reynolds, Malyuta et al. 2022), or "paper" -- the paper's Eqs. 19-21 penalised linear trust region with
+    # the ratio-tested hard radius (reproduces Table 1 as it ran before; the shipped default, see guidance.toml)
+    algorithm: str = "paper"
     # PTR: weight of the quadratic trust-region term w_tr sum_k |dx_k|^2 + |du_k|^2 + |d sigma|^2 (scaled), the
-    # start of an adaptive weight, multiplied by ptr_weight_factor when the step is not trusted (the nonlinear
-    # merit rose), divided by it when the model predicted the merit well; kept in [ptr_weight_min, max]
+    # start (cold / warm) of an adaptive weight, multiplied or divided by ptr_weight_factor by the fidelity test
+    # below; kept in [ptr_weight_min, ptr_weight_max]
     ptr_weight: float = 1.0
     ptr_weight_warm: float = 1.0
     ptr_weight_min: float = 1e-3
     ptr_weight_max: float = 1e4
     ptr_weight_factor: float = 2.0
-    # fidelity of a PTR step: its candidate's worst re-integrated defect per unit of (scaled) step.  Above
-    # ptr_fidelity_max the linearisation did not hold over the step: rejected, weight up; under
-    # ptr_fidelity_relax it held well: weight down
-    ptr_fidelity_max: float = 0.1
-    ptr_fidelity_relax: float = 0.02
-    ptr_rho_relax: float = 0.25
-    ptr_sigma_factor: float = 1.0
-    ptr_attitude_factor: float = 1.0   # the quaternion's and rates' weight relative to the other states'       # the sigma term's weight relative to the states' and controls'
+    # fidelity of a PTR step: its candidate's re-integrated defect that the subproblem did not plan for, per
+    # unit of (scaled) step.  Above ptr_fidelity_max the linearisation did not hold over the step: rejected,
+    # weight up; under ptr_fidelity_relax it held well: weight down
+    ptr_fidelity_max: float = 0.03
+    ptr_fidelity_relax: float = 0.005
     solver_tol: float = 1e-6           # Clarabel gap/feasibility tolerances near convergence
     solver_tol_coarse: float = 1e-4    # ... while the SCvx step is still large (first iteration included)
     coarse_step_factor: float = 10.0   # "large": step > coarse_step_factor * tol_step
@@ -356,6 +353,7 @@ class Guidance:
     # PTR: from this iteration of a cold solve on (from the first of a warm one), a node once triggered
     # (Q > Q_max) keeps its AoA bound (gnc.guidance.problem.aoa_linearisation)
     stc_latch_after: int = 3
+    stc_trigger_margin: float = 0.1    # ... and the bound is imposed from Q > (1 - margin) Q_max on
     stc_buffer_weight: float = 1.0e3   # penalty on the STC virtual buffer (keeps subproblems feasible)
     integration_substeps: int = 10     # RK4 steps per interval of the FOH discretisation
     # Lossless Time/Mass cases: Gamma enters no cost, so nothing keeps Gamma = |T| (Eq. 27 slack) -- a small
@@ -383,6 +381,10 @@ class Guidance:
                  and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
                  "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")
         _require(self.ptr_weight_factor >= 1.0, "ptr_weight_factor: must be >= 1")
+        _require(0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
+                 "ptr fidelity: need 0 < ptr_fidelity_relax <= ptr_fidelity_max")
+        _require(self.stc_latch_after >= 0 and 0 <= self.stc_trigger_margin < 1,
+                 "stc_latch_after must be >= 0 and stc_trigger_margin in [0, 1)")
         _require(self.integration_substeps >= 1, "integration_substeps: must be >= 1")
         _require(self.solver_method in ("qdldl", "faer"),
                  f"solver_method: unknown Clarabel method {self.solver_method!r} (expected 'qdldl' or 'faer')")

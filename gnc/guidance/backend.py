@@ -51,15 +51,6 @@ def trust_columns(layout: Layout) -> np.ndarray:
     return np.concatenate([layout.iX.ravel(), layout.iU.ravel(), [layout.isig]]).astype(np.int64)
 
 
-def trust_factors(settings, layout: Layout) -> np.ndarray:
-    """Per-column factor of the quadratic trust-region weight over :func:`trust_columns`: 1, except
-    ``ptr_attitude_factor`` on the quaternion and rate states and ``ptr_sigma_factor`` on sigma."""
-    K = layout.st.K
-    fx = np.ones((K, NX))
-    fx[:, 7:14] = settings.ptr_attitude_factor
-    return np.concatenate([fx.ravel(), np.ones(K * NU), [settings.ptr_sigma_factor]])
-
-
 class SolverInstance:
     """Layout + value arrays + the Clarabel solver of one problem structure."""
 
@@ -77,7 +68,6 @@ class SolverInstance:
         else:
             self.P = sp.csc_matrix((L.n, L.n))
         self.ptr_weight = 0.0
-        self.tr_factor = trust_factors(problem.settings, L)   # per-column factor of the weight
         self.cones = clarabel_cones(L)
         self.settings = clarabel_settings(problem.settings)
         # views of b: the centre rows of the trust-region cones (Eq. 19), one block of 1 + n rows per node
@@ -91,7 +81,7 @@ class SolverInstance:
     def set_ptr_weight(self, w: float) -> None:
         """Weight of the quadratic trust-region term (``P = 2 w I`` on :func:`trust_columns`)."""
         if self.quadratic and w != self.ptr_weight:
-            np.multiply(self.tr_factor, 2.0 * w, out=self.P.data)
+            self.P.data[:] = 2.0 * w
             self.ptr_weight = float(w)
             self._p_dirty = True
 

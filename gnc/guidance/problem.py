@@ -47,7 +47,7 @@ class GuidanceProblem:
         self.params = pack_params(self.vehicle, self.env)
         eng = self.vehicle.engine
         s = self.settings
-        if s.algorithm == "ptr":
+        if s.algorithm != "paper":
             self.scaling = Scaling.for_problem(self.vehicle, self.scenario)
         else:       # the paper loop's fixed scaling (reproduces Table 1 of earlier versions)
             self.scaling = Scaling.from_values(self.vehicle.mass.wet_mass_kg, s.scale_length_m, s.scale_speed_m_s,
@@ -89,7 +89,7 @@ class GuidanceProblem:
     def sigma_bounds(self, x0: np.ndarray, xf: np.ndarray) -> tuple[float, float]:
         """Time-of-flight bounds (s) of a solve from ``x0`` to ``xf``: :func:`gnc.guidance.scaling.sigma_bounds`
         (PTR), or the paper loop's fixed ``sigma_min_s`` / ``sigma_max_s``."""
-        if self.settings.algorithm != "ptr":
+        if self.settings.algorithm == "paper":
             return self.settings.sigma_min_s, self.settings.sigma_max_s
         return sigma_bounds(x0, xf, self.vehicle, self.env.g0_m_s2)
 
@@ -169,13 +169,15 @@ def stc_linearisation(X, atm, q_max, cos_alpha_max, h_scale, dx, coef, bvec, hva
 
 
 @njit(cache=True)
-def aoa_linearisation(X, atm, q_max, cos_alpha_max, h_scale, dx, latched, coef, bvec, hval, trig):
+def aoa_linearisation(X, atm, q_max, q_trigger, cos_alpha_max, h_scale, dx, active, own, coef, bvec, hval, trig):
     """The AoA bound of Eq. 10 on a latched trigger set, linearised (the PTR loop's form of Eq. 17).
 
-    Nodes ``k`` of the reference ``X`` (physical) with ``Q_k > Q_max`` or ``latched[k] > 0`` get the row
+    Nodes ``k`` of ``X`` (physical) with ``active[k] > 0`` (or, with ``own``, ``Q_k > q_trigger``) get the row
     ``Q_max c_alpha(x_k) / h_scale <= beta_k`` linearised about ``x_k`` (``c_alpha = e1 . C_BI v + cos(alpha_max)
     |v|``, Eq. 10: the angle of attack bound itself); the other rows are all zeros.  ``trig[k]`` receives 1 where
-    ``Q_k > Q_max`` (the caller latches it), ``hval`` the row's value at ``X`` (> 0: violated).
+    ``Q_k > q_trigger`` (``Q_max`` less a margin that bounds nodes about to cross; the caller latches it),
+    ``hval`` the row's value at ``X`` (> 0: violated).  A candidate is evaluated on its reference's rows
+    (``own`` False), so the merit of the ratio test sees the constraint the subproblem saw.
 
     Why not Eq. 17's product ``-min(g, 0) c``: its gradient vanishes at ``Q = Q_max`` and jumps with the trigger,
     so nodes near ``Q_max`` toggle between "free" and "bounded" from one iterate to the next and the step never
@@ -189,12 +191,12 @@ def aoa_linearisation(X, atm, q_max, cos_alpha_max, h_scale, dx, latched, coef, 
         q = X[k, 7:11]
         rho = atmosphere_state(int(atm[0]), X[k, 1], atm[1], atm[2], atm[3])[0]
         v2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-        trig[k] = 1.0 if 0.5 * rho * v2 > q_max else 0.0
+        trig[k] = 1.0 if 0.5 * rho * v2 > q_trigger else 0.0
         for j in range(8):
             coef[k, j] = 0.0
         bvec[k] = 0.0
         hval[k] = 0.0
-        if trig[k] == 0.0 and latched[k] == 0.0:
+        if active[k] == 0.0 and not (own and trig[k] > 0.0):
             continue
         speed = np.sqrt(v2 + 1e-12)
         q1, q2, q3, q4 = q[0], q[1], q[2], q[3]

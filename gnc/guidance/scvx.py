@@ -44,16 +44,13 @@ from gnc.guidance.problem import (GuidanceProblem, aoa_linearisation, objective,
 from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Subproblem, SubSolution,  # noqa: F401
                                   clarabel_subsolution)
 from gnc.guidance.reference import cold_guess
+from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
 from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
 # hard radius of the PTR subproblem: the Eq. 19 rows stay in the layout, inactive (the quadratic term rules)
 _PTR_RADIUS = 1.0e3
-import os
-_DEBUG = bool(os.environ.get("GDEBUG"))
-# re-integrated defects reported per quantity: (name, first state index, size)
-_DEFECT_GROUPS = (("mass_kg", I_M, 1), ("position_m", I_R, 3), ("velocity_m_s", I_V, 3),
-                  ("quaternion", I_Q, 4), ("omega_rad_s", I_W, 3))
+
 
 
 class _Trajectory:
@@ -93,7 +90,8 @@ class SCvxGuidance:
         self._stc_h = np.zeros(K)
         self._stc_h_cand = np.zeros(K)
         self._latched = np.zeros(K)                        # PTR: nodes whose AoA bound stays imposed
-        self._trig, self._trig_cand = np.zeros(K), np.zeros(K)   # Q > Q_max at the reference / the candidate
+        self._trig, self._trig_cand = np.zeros(K), np.zeros(K)   # Q > Q_trigger at the reference / candidate
+        self._active = np.zeros(K)                          # the AoA rows of the current subproblem
         p = problem.params
         self._atm = np.array([p[P_ATM], p[P_RHO0], p[P_P0], p[P_HSCALE]])
         # loop buffers (the iteration allocates no arrays of its own): scaled reference, defects, step, and
@@ -127,7 +125,7 @@ class SCvxGuidance:
                                  pr.vehicle.mass.dry_mass_kg, q0_fixed, pr.vehicle.engine.thrust_max_n,
                                  pr.env.atmosphere != "none")
         discretize(self._ws[1], X, U, sigma, self.cax, pr.params, 1)
-        self._stc(X, self._stc_h_cand)
+        self._stc(X, self._stc_h_cand, candidate=True)
         inst = self.instance(q0_fixed)
         L = inst.layout
         write_dynamics(inst.data, inst.b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, self._ws[1].A, self._ws[1].Bm,
@@ -151,16 +149,21 @@ class SCvxGuidance:
         d /= self.dx
         return d
 
-    def _stc(self, X, hout, trig=None):
+    def _stc(self, X, hout, candidate: bool = False):
         """Eq. 17 rows about ``X`` into the loop buffers and ``h / h_scale`` into ``hout``: the paper's product
-        form, or the latched AoA bound of the PTR loop (:func:`gnc.guidance.problem.aoa_linearisation`, whose
-        trigger flags go into ``trig``)."""
+        form, or (``ptr``) the latched AoA bound of :func:`gnc.guidance.problem.aoa_linearisation` --
+        about a reference its rows are the latched nodes and its own triggered ones (recorded as the active
+        set), a ``candidate`` is judged on the active set of its subproblem."""
         pr = self.problem
         sc = pr.scenario
         cos_a = np.cos(np.radians(sc.alpha_max_deg))
-        if self.algorithm == "ptr":
-            aoa_linearisation(X, self._atm, sc.q_max_pa, cos_a, pr.stc_scale, self.dx, self._latched,
-                              self._stc_coef, self._stc_b, hout, self._trig if trig is None else trig)
+        if self.algorithm != "paper":
+            q_trig = sc.q_max_pa * (1.0 - pr.settings.stc_trigger_margin)
+            aoa_linearisation(X, self._atm, sc.q_max_pa, q_trig, cos_a, pr.stc_scale, self.dx,
+                              self._active if candidate else self._latched, not candidate, self._stc_coef,
+                              self._stc_b, hout, self._trig_cand if candidate else self._trig)
+            if not candidate:
+                np.maximum(self._latched, self._trig, out=self._active)
         else:
             stc_linearisation(X, self._atm, sc.q_max_pa, cos_a, pr.stc_scale, self.dx, self._stc_coef,
                               self._stc_b, hout)
@@ -177,45 +180,8 @@ class SCvxGuidance:
         d_max = float(np.max(np.abs(d, out=self._d_abs)))
         return cost + w.w_nu * float(np.linalg.norm(d)) + stc_pen, cost, d_max
 
-    def _model_penalties(self, inst: SolverInstance, z: np.ndarray) -> tuple[float, float]:
-        """``(|nu|_2, sum max(h_lin, 0))`` of the linear model at the sub-solution ``z``, from the constraint
-        rows themselves rather than the solver's slacks: an interior-point slack carries the solver's tolerance,
-        which the large weights of the exact penalties would turn into a predicted merit off by more than the
-        step's gain (guarded by ``tests/unit/gnc/guidance/test_ptr.py``)."""
-        L = inst.layout
-        r = inst.b - inst.A @ z
-        nu = r[L.r_dyn[0]:L.r_dyn[0] + NX * (L.st.K - 1)]
-        beta = 0.0
-        if L.st.stc:
-            beta = float(np.sum(np.maximum(z[L.ibeta] - r[L.r_stc], 0.0)))
-        return float(np.linalg.norm(nu)), beta
-
     def _stc_violation(self, h_stc) -> float:
         return float(np.max(h_stc)) if self.problem.settings.stc_enable else 0.0
-
-    def _starting_reference(self, x0, xf, q0_fixed, reference):
-        """``(X, U, sigma, Gamma)`` to start from: the cold guess or the given reference, pinned to ``x0``
-        (attitude only if ``q0_fixed``); an error message if the reference is unusable."""
-        pr = self.problem
-        K = pr.K
-        if reference is None:
-            X, U, sigma = cold_guess(x0, xf, K, pr.scenario.tof_guess_s, pr.env.g0_m_s2,
-                                     pr.vehicle.mass.dry_mass_kg, q0_fixed, pr.vehicle.engine.thrust_max_n,
-                                     pr.env.atmosphere != "none")
-        else:
-            X, U, sigma = (np.array(reference[0], dtype=float), np.array(reference[1], dtype=float),
-                           float(reference[2]))
-            if X.shape != (K, NX) or U.shape != (K, NU):
-                return f"reference trajectory must be ({K}, {NX}) states and ({K}, {NU}) controls"
-            if not (np.all(np.isfinite(X)) and np.all(np.isfinite(U)) and np.isfinite(sigma)):
-                return "reference trajectory has non-finite values"
-        pinned = np.ones(NX, dtype=bool)
-        pinned[I_Q:I_Q + 4] = q0_fixed
-        X[0, pinned] = x0[pinned]
-        lo, hi = pr.sigma_bounds(x0, xf)
-        sigma = float(np.clip(sigma, lo, hi))
-        Gamma = np.linalg.norm(U, axis=1) if pr.case.lossless else None
-        return X, U, sigma, Gamma
 
     def _physical(self, sub: SubSolution, out: _Trajectory):
         """Physical candidate ``(X, U, sigma, Gamma)`` of a sub-solution, written into ``out``'s arrays, with
@@ -247,17 +213,14 @@ class SCvxGuidance:
             return min(radius * 2.0, s.trust_radius_max)
         return radius
 
-    def _next_weight(self, w: float, fidelity: float, rho: float, accepted: bool) -> float:
-        """PTR: weight of the quadratic trust-region term after the step (the inverse of a radius): stiffer
-        after a rejected candidate or a rise of the nonlinear merit (``rho < 0``: the iterates would cycle),
-        looser after a step whose linearisation held well and whose merit fell by ``ptr_rho_relax`` of the
-        prediction or more."""
+    def _next_weight(self, w: float, fidelity: float, accepted: bool) -> float:
+        """PTR: weight of the quadratic trust-region term after the fidelity test (the inverse of a radius):
+        stiffer after a rejected candidate, looser after one whose linearisation held well."""
         s = self.problem.settings
-        f = s.ptr_weight_factor
-        if not accepted or not rho >= 0.0:
-            return min(w * f, s.ptr_weight_max)
-        if fidelity < s.ptr_fidelity_relax and rho > s.ptr_rho_relax:
-            return max(w / f, s.ptr_weight_min)
+        if not accepted:
+            return min(w * s.ptr_weight_factor, s.ptr_weight_max)
+        if fidelity < s.ptr_fidelity_relax:
+            return max(w / s.ptr_weight_factor, s.ptr_weight_min)
         return w
 
     def _update_cax(self, X) -> bool:
@@ -324,11 +287,9 @@ class SCvxGuidance:
             c[L.ibeta] = pr.settings.stc_buffer_weight
         if ptr:     # w_tr |z - z_bar|^2 = w_tr z'z - 2 w_tr z_bar'z + const  (P = 2 w_tr I, backend)
             inst.set_ptr_weight(radius)
-            f = inst.tr_factor
-            nxk = L.st.K * NX
-            c[L.iX] -= 2.0 * radius * f[:nxk].reshape(L.st.K, NX) * Xh
+            c[L.iX] -= 2.0 * radius * Xh
             c[L.iU] -= 2.0 * radius * Uh
-            c[L.isig] -= 2.0 * radius * f[-1] * sigma / ds
+            c[L.isig] -= 2.0 * radius * sigma / ds
         else:
             c[L.is_D] = w.w_delta
             c[L.idsig] = w.w_delta_sigma
@@ -359,11 +320,11 @@ class SCvxGuidance:
         budget = s.time_budget_s if budget_s is None else budget_s
         x0 = np.asarray(x0, dtype=float)
         xf = pr.final_state() if xf is None else np.asarray(xf, dtype=float)
-        problem_msg = self._check_inputs(x0, xf, budget)
+        problem_msg = check_inputs(pr, x0, xf, budget)
         if problem_msg:
             return self._result("invalid-input", problem_msg, None, [], t_start, None)
         self._sig_bounds = pr.sigma_bounds(x0, xf)
-        start = self._starting_reference(x0, xf, q0_fixed, reference)
+        start = starting_reference(pr, x0, xf, q0_fixed, reference)
         if isinstance(start, str):
             return self._result("invalid-input", start, None, [], t_start, None)
         ref, spare = self._traj
@@ -372,6 +333,7 @@ class SCvxGuidance:
         inst = self.instance(q0_fixed)
         L = inst.layout
         ptr = self.algorithm == "ptr"
+        paper = self.algorithm == "paper"
         ws_ref, ws_cand = self._ws
         if self.cax_function is not None:
             self.cax[:] = self.cax_function(X)
@@ -379,6 +341,8 @@ class SCvxGuidance:
         discretize(ws_ref, X, U, sigma, self.cax, pr.params, s.integration_substeps)
         t_disc = time.perf_counter() - t0
         self._latched[:] = 0.0
+        self._active[:] = 0.0
+        self._trig_cand[:] = 0.0
         self._stc(X, self._stc_h)
         J_ref, _, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
         if ptr:
@@ -392,14 +356,14 @@ class SCvxGuidance:
             if left <= 0:
                 status, msg = "budget-exceeded", f"wall-clock budget of {budget:.3g} s used up"
                 break
-            if ptr and (reference is not None or it > s.stc_latch_after):
+            if not paper and (reference is not None or it > s.stc_latch_after):
                 # the reference's and the last candidate's triggered nodes (see problem.aoa_linearisation)
                 np.maximum(self._latched, self._trig, out=self._latched)
                 if history:
                     np.maximum(self._latched, self._trig_cand, out=self._latched)
             t0 = time.perf_counter()
             self._assemble(inst, ws_ref, X, U, sigma, Gamma, x0, xf, radius)
-            if ptr and L.st.stc:    # the AoA rows may have grown: the reference's merit on the same rows
+            if not paper and L.st.stc:    # the AoA rows may have grown: the reference's merit on the same rows
                 J_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)[0]
             t_asm = time.perf_counter() - t0
             t0 = time.perf_counter()
@@ -426,20 +390,18 @@ class SCvxGuidance:
                     status, msg = "solver-failed", f"the subproblem solver returned {sstat} at iteration {it}"
                 break
             Xc, Uc, sig_c, Gc, nu_norm, beta_sum = self._physical(sub, spare)
-            if ptr and sub.z is not None:
-                nu_norm, beta_sum = self._model_penalties(inst, sub.z)
+            if not paper and sub.z is not None:
+                nu_norm, beta_sum = model_penalties(inst, sub.z)
             # candidate evaluation: discretise there (re-used as the next linearisation if accepted).  The
             # aero-aware c_ax (Eq. 31) stays lagged at the reference during the ratio test, as in the paper.
             t0 = time.perf_counter()
             discretize(ws_cand, Xc, Uc, sig_c, self.cax, pr.params, s.integration_substeps)
             t_disc_c = time.perf_counter() - t0
-            self._stc(Xc, self._stc_h_cand, self._trig_cand)
+            self._stc(Xc, self._stc_h_cand, candidate=True)
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
             model_c = objective_model(pr, Xc, Uc, sig_c, Gc, sigma, usage(pr, U, Gamma))
             L_c = model_c + pr.weights.w_nu * nu_norm + pr.settings.stc_buffer_weight * beta_sum * L.st.stc
             pred = J_ref - L_c
-            if _DEBUG:
-                print(f"DBG it={it} J_ref={J_ref:.6f} L_c={L_c:.6f} J_c={J_c:.6f} model_c={model_c:.6f} cost_c={cost_c:.6f} nu={nu_norm:.2e} beta={beta_sum:.2e}")
             actual = J_ref - J_c
             rho = actual / pred if abs(pred) > 1e-12 else (1.0 if actual >= -1e-12 else -1.0)
             step = self._step(Xc, Uc, X, U)
@@ -449,8 +411,10 @@ class SCvxGuidance:
                 # linearisation error, the candidate's re-integrated defect per unit of step (not by the merit,
                 # whose defect term turns over with every step, see _next_weight)
                 # (the part of the defect the subproblem did not plan for: its own virtual control bounds the rest)
-                fidelity = max(dmax - nu_norm, 0.0) / max(step, 1e-12)
-                accepted = bool(np.isfinite(fidelity) and fidelity <= s.ptr_fidelity_max)
+                # (a candidate already feasible to tol_virtual is accepted whatever its tiny step)
+                unplanned = max(dmax - nu_norm, 0.0)
+                fidelity = unplanned / max(step, 1e-12)
+                accepted = bool(np.isfinite(dmax) and (fidelity <= s.ptr_fidelity_max or unplanned < s.tol_virtual))
             else:
                 fidelity = rho
                 accepted = bool(rho >= s.rho_reject)
@@ -459,17 +423,21 @@ class SCvxGuidance:
                                            sub.solve_time_s, self._stc_violation(self._stc_h_cand)))
             t_disc = 0.0
             w_used = radius
-            radius = self._next_weight(radius, fidelity, rho, accepted) if ptr else self._next_radius(radius, rho, accepted)
+            if ptr:
+                radius = self._next_weight(radius, fidelity, accepted)
+            else:
+                radius = self._next_radius(radius, rho, accepted)
             if accepted:
                 X, U, sigma, Gamma, J_ref, d_ref = Xc, Uc, sig_c, Gc, J_c, dmax
                 ws_ref, ws_cand = ws_cand, ws_ref
                 ref, spare = spare, ref
                 self._stc_h, self._stc_h_cand = self._stc_h_cand, self._stc_h
-                self._trig, self._trig_cand = self._trig_cand, self._trig
-            still = accepted and self._stationary(step, dsig, w_used)
+            # (a candidate that triggers nodes its subproblem did not bound is not a solution of Eq. 10 yet)
+            still = accepted and self._stationary(step, dsig, w_used) and (
+                paper or not L.st.stc or bool(np.all(self._trig_cand <= self._active)))
             # paper loop only: accepted steps that no longer move while the defects stall under
             # tol_virtual_stall (its Table 1 behaviour); PTR never calls a stall converged
-            stalled = (not ptr and still and dmax < s.tol_virtual_stall and len(history) > 1
+            stalled = (paper and still and dmax < s.tol_virtual_stall and len(history) > 1
                        and dmax > 0.9 * history[-2].defect_max)
             if still and (dmax < s.tol_virtual or stalled):
                 if self.cax_function is not None and self._update_cax(X):
@@ -482,9 +450,13 @@ class SCvxGuidance:
                 status, msg = "converged", (f"converged in {it} iterations" if dmax < s.tol_virtual else
                                             f"converged in {it} iterations (defects stalled at {dmax:.1e})")
                 break
+            if ptr and not accepted and w_used >= s.ptr_weight_max:
+                status, msg = "max-iterations", (f"rejected at the stiffest trust-region weight after {it} "
+                                                 f"iterations with defects {d_ref:.1e}")
+                break
             if not ptr and not accepted and history[-1].trust_radius <= s.trust_radius_min:
                 # rejected at the smallest radius: the same subproblem would come back -- stop here
-                if d_ref < s.tol_virtual_stall:
+                if paper and d_ref < s.tol_virtual_stall:
                     status, msg = "converged", (f"converged in {it} iterations (stalled at the minimum trust "
                                                 f"radius, defects {d_ref:.1e})")
                 else:
@@ -523,7 +495,7 @@ class SCvxGuidance:
         x0 = np.asarray(x0, dtype=float)
         xf = pr.final_state() if xf is None else np.asarray(xf, dtype=float)
         self._sig_bounds = pr.sigma_bounds(x0, xf)
-        start = self._starting_reference(x0, xf, q0_fixed, reference)
+        start = starting_reference(pr, x0, xf, q0_fixed, reference)
         if isinstance(start, str):
             raise ValueError(start)
         X, U, sigma, Gamma = start
@@ -555,29 +527,6 @@ class SCvxGuidance:
             problem=pr, sigma_min_hat=self._sig_bounds[0] / sc.sigma, sigma_max_hat=self._sig_bounds[1] / sc.sigma,
             ptr_weight=radius if ptr else 0.0)
 
-    # ------------------------------------------------------------------ checks and packaging
-    def _check_inputs(self, x0, xf, budget) -> str:
-        pr = self.problem
-        if x0.shape != (NX,) or xf.shape != (NX,):
-            return f"state must have {NX} entries (m, r_I, v_I, q_BI, omega_B)"
-        if not np.all(np.isfinite(x0)):
-            return "initial state has NaN or infinite entries"
-        if not np.all(np.isfinite(xf)):
-            return "target state has NaN or infinite entries"
-        if x0[I_M] <= pr.vehicle.mass.dry_mass_kg:
-            return f"initial mass {x0[I_M]:.6g} kg is not above the dry mass {pr.vehicle.mass.dry_mass_kg:.6g} kg"
-        if not np.isfinite(budget) or budget <= 0:
-            return f"time budget must be a positive number of seconds (got {budget!r})"
-        if abs(np.linalg.norm(x0[I_Q:I_Q + 4]) - 1.0) > 1e-3:
-            return "initial quaternion is not unit norm"
-        return ""
-
-    def _reintegration(self, ws: Workspace, X) -> tuple[float, dict]:
-        """Worst re-integrated defect of ``X`` discretised in ``ws``: relative, and per quantity (physical)."""
-        d = X[1:] - ws.x_prop
-        per = {name: float(np.max(np.linalg.norm(d[:, i:i + n], axis=1))) for name, i, n in _DEFECT_GROUPS}
-        return float(np.max(np.abs(d) / self.dx)), per
-
     def _result(self, status, msg, traj, history, t_start, ws) -> GuidanceResult:
         pr = self.problem
         K = pr.K
@@ -588,7 +537,7 @@ class SCvxGuidance:
         else:
             X, U, G, sigma = traj
             t = np.linspace(0.0, sigma, K)
-            defect, per = self._reintegration(ws, X)
+            defect, per = reintegration_defects(ws, X, self.dx)
         timing = {
             "discretize": sum(h.t_discretize_s for h in history),
             "assemble": sum(h.t_assemble_s for h in history),
