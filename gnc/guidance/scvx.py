@@ -99,6 +99,8 @@ class SCvxGuidance:
         self._Xh, self._Uh = np.empty((K, NX)), np.empty((K, NU))
         self._d, self._d_abs = np.empty((K - 1, NX)), np.empty((K - 1, NX))
         self._dX, self._dU = np.empty((K, NX)), np.empty((K, NU))
+        # PTR: the last step and the accepted one before it (scaled X, U, sigma), for their alignment
+        self._dz, self._dz_prev = np.zeros(K * (NX + NU) + 1), np.zeros(K * (NX + NU) + 1)
         self._nx, self._nu = np.empty(K), np.empty(K)
         self._h_pos = np.empty(K)
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
@@ -199,6 +201,9 @@ class SCvxGuidance:
         dX /= self.dx
         np.subtract(Uc, U, out=dU)
         dU /= self.problem.scaling.u
+        nxk = dX.size
+        self._dz[:nxk] = dX.ravel()
+        self._dz[nxk:-1] = dU.ravel()
         np.sqrt(np.add.reduce(np.multiply(dX, dX, out=dX), axis=1, out=nx), out=nx)
         np.sqrt(np.add.reduce(np.multiply(dU, dU, out=dU), axis=1, out=nu), out=nu)
         return float(np.max(np.add(nx, nu, out=nx)))
@@ -213,13 +218,23 @@ class SCvxGuidance:
             return min(radius * 2.0, s.trust_radius_max)
         return radius
 
-    def _next_weight(self, w: float, fidelity: float, accepted: bool) -> float:
-        """PTR: weight of the quadratic trust-region term after the fidelity test (the inverse of a radius):
-        stiffer after a rejected candidate, looser after one whose linearisation held well."""
+    def _alignment(self) -> float:
+        """Cosine between this step and the last accepted one (0 when there is none)."""
+        a, b = self._dz, self._dz_prev
+        n = float(np.linalg.norm(a) * np.linalg.norm(b))
+        return float(a @ b) / n if n > 0.0 else 0.0
+
+    def _next_weight(self, w: float, fidelity: float, accepted: bool, align: float) -> float:
+        """PTR: weight of the quadratic trust-region term after a step (the inverse of a radius).
+
+        Stiffer after a rejected candidate (the linearisation did not hold) or a step that turns back on the
+        previous one (``align < 0``: the iterates jitter between near-equivalent subproblem optima); looser
+        after a step whose linearisation held well and that goes on in the previous step's direction (a march
+        towards an optimum far away, e.g. an ignition time sliding node by node); unchanged otherwise."""
         s = self.problem.settings
-        if not accepted:
+        if not accepted or align < 0.0:
             return min(w * s.ptr_weight_factor, s.ptr_weight_max)
-        if fidelity < s.ptr_fidelity_relax:
+        if fidelity < s.ptr_fidelity_relax and align > 0.5:
             return max(w / s.ptr_weight_factor, s.ptr_weight_min)
         return w
 
@@ -342,6 +357,7 @@ class SCvxGuidance:
         t_disc = time.perf_counter() - t0
         self._latched[:] = 0.0
         self._active[:] = 0.0
+        self._dz_prev[:] = 0.0
         self._trig_cand[:] = 0.0
         self._stc(X, self._stc_h)
         J_ref, _, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
@@ -424,7 +440,11 @@ class SCvxGuidance:
             t_disc = 0.0
             w_used = radius
             if ptr:
-                radius = self._next_weight(radius, fidelity, accepted)
+                self._dz[-1] = (sig_c - sigma) / pr.scaling.sigma
+                align = self._alignment() if accepted else 0.0
+                radius = self._next_weight(radius, fidelity, accepted, align)
+                if accepted:
+                    self._dz_prev[:] = self._dz
             else:
                 radius = self._next_radius(radius, rho, accepted)
             if accepted:

@@ -52,3 +52,20 @@ def test_cases_single_case_table(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert rc == 0 and out["converged"] == 1 and out["cases"][0]["case"] == "LosslessTime1"
     assert (tmp_path / "cases.json").exists() and (tmp_path / "profiles.png").exists()
+
+
+def test_solve_out_writes_the_history_of_every_case_kind(tmp_path, capsys):
+    """SCVxMass1 --out crashed on a numpy bool in the history: every record is plain JSON now."""
+    main(["solve", "--case", "SCVxMass1", "--nodes", "12", "--json", "--out", str(tmp_path)])
+    sol = json.loads((tmp_path / "solution.json").read_text())
+    assert sol["history"] and all(isinstance(h["accepted"], bool) for h in sol["history"])
+    assert json.loads(capsys.readouterr().out)["case"] == "SCVxMass1"
+
+
+def test_cases_reports_both_algorithms(tmp_path, capsys):
+    main(["cases", "--case", "SCVxTime1", "--nodes", "12", "--algorithm", "both", "--json", "--out", str(tmp_path)])
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["algorithms"]) == {"ptr", "paper"}
+    for name, rows in out["algorithms"].items():
+        assert rows[0]["algorithm"] == name and rows[0]["case"] == "SCVxTime1"
+        assert (tmp_path / f"cases_{name}.json").exists()
