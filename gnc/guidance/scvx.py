@@ -45,6 +45,7 @@ from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Sub
                                   clarabel_subsolution)
 from gnc.guidance.reference import cold_guess
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
+from gnc.guidance.validation import guarded_solve
 from gnc.guidance.socp import write_dynamics, write_linearisations
 from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
@@ -310,6 +311,7 @@ class SCvxGuidance:
             c[L.idsig] = w.w_delta_sigma
 
     # ------------------------------------------------------------------ main loop
+    @guarded_solve      # every input validated first; never raises on input (gnc/guidance/validation.py)
     def solve(self, x0: np.ndarray, q0_fixed: bool = False, reference=None, budget_s: float | None = None,
               xf: np.ndarray | None = None) -> GuidanceResult:
         """Run the loop from ``x0`` (cold guess, or ``reference = (X, U, sigma)``) to ``xf``.

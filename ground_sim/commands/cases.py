@@ -1,4 +1,5 @@
-"""``rlv cases``: all 16 cases of Table 1 from the same initial state (the paper's Figs. 3-6)."""
+"""``rlv cases``: all 16 cases of Table 1 from the same initial state (the paper's Figs. 3-6), under the guidance
+settings' SCP algorithm or (``--algorithm``) another one, or every one (``both``: one table each)."""
 from __future__ import annotations
 
 import dataclasses
@@ -6,13 +7,11 @@ import json
 import sys
 from pathlib import Path
 
-from gnc.config import ALGORITHMS
-from gnc.guidance.cases import CASES
-from gnc.guidance.problem import GuidanceProblem
-from ground_sim.commands.solve import add_problem_args, load_problem, make_guidance, summary
+from ground_sim.commands.solve import add_problem_args, guidance_mode, load_problem, make_guidance, summary
 
 
 def register(sub) -> None:
+    from gnc.config import ALGORITHMS
     p = sub.add_parser("cases", help="solve all 16 Table 1 cases; table of ToF and final mass (Figs. 3-6)")
     add_problem_args(p)
     p.set_defaults(case=None)
@@ -23,20 +22,27 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _with_algorithm(problem: GuidanceProblem, algorithm: str | None) -> GuidanceProblem:
+def _with_algorithm(problem, algorithm: str | None):
     if algorithm is None or algorithm == problem.settings.algorithm:
         return problem
+    from gnc.guidance.problem import GuidanceProblem
     s = dataclasses.replace(problem.settings, algorithm=algorithm)
     return GuidanceProblem(problem.vehicle, problem.env, problem.scenario, s, problem.case, problem.K)
 
 
 def run(args) -> int:
+    from gnc.config import ALGORITHMS
+    from gnc.guidance.cases import CASES
     from ground_sim.cli import emit
     names = list(CASES) if not args.case else [args.case]
-    algorithms = list(ALGORITHMS) if args.algorithm == "both" else [args.algorithm]
+    problems = {name: load_problem(args, name) for name in names}   # every file checked before the first solve
+    if getattr(args, "manifest", None) is not None:
+        args.manifest["guidance"] = guidance_mode(problems[names[0]], None)
+    chosen = getattr(args, "algorithm", None)
+    algorithms = list(ALGORITHMS) if chosen == "both" else [chosen]
     tables, payload, n_ok, n_all = [], {}, 0, 0
     for algorithm in algorithms:
-        rows, results = _solve_all(args, names, algorithm)
+        rows, results = _solve_all({n: _with_algorithm(p, algorithm) for n, p in problems.items()})
         tag = rows[0]["algorithm"] if rows else str(algorithm)
         payload[tag] = rows
         if args.out:
@@ -46,14 +52,8 @@ def run(args) -> int:
             if len(algorithms) == 1:
                 from ground_sim.guidance_plots import plot_cases
                 plot_cases(args.out, rows, results)
-        lines = [f"algorithm {tag}",
-                 f"{'case':17s} {'status':15s} {'iter':>4s} {'ToF [s]':>8s} {'m_f [kg]':>9s} {'time [ms]':>9s}"]
-        for r in rows:
-            lines.append(f"{r['case']:17s} {r['status']:15s} {r['iterations']:4d} {r['tof_s'] or float('nan'):8.2f} "
-                         f"{r['final_mass_kg'] or float('nan'):9.1f} {r['timing_ms']['total']:9.1f}")
         ok = sum(r["converged"] for r in rows)
-        lines.append(f"{ok}/{len(rows)} converged")
-        tables.append("\n".join(lines))
+        tables.append(_table(tag, rows, ok))
         n_ok, n_all = n_ok + ok, n_all + len(rows)
     first = next(iter(payload.values()), [])
     out = {"nodes": first[0]["nodes"] if first else None, "cases": first, "converged": n_ok}
@@ -63,10 +63,9 @@ def run(args) -> int:
     return 0 if n_ok == n_all else 1
 
 
-def _solve_all(args, names, algorithm):
+def _solve_all(problems: dict):
     rows, results = [], {}
-    for i, name in enumerate(names, 1):
-        problem = _with_algorithm(load_problem(args, name), algorithm)
+    for i, (name, problem) in enumerate(problems.items(), 1):
         g = make_guidance(problem, False)
         x0, q0_fixed = problem.initial_state()
         res = g.solve(x0, q0_fixed)
@@ -75,7 +74,17 @@ def _solve_all(args, names, algorithm):
         s["algorithm"] = problem.settings.algorithm
         s["reintegration_defect"] = s["max_virtual_control"]
         rows.append(s)
-        print(f"[{i:2d}/{len(names)}] {problem.settings.algorithm:5s} {name:17s} {res.status:15s} {res.iterations:3d} it"
-              f"  ToF {res.tof_s:7.2f} s  m_f {res.final_mass_kg:8.1f} kg  {s['timing_ms']['total']:7.1f} ms",
+        print(f"[{i:2d}/{len(problems)}] {s['algorithm']:5s} {name:17s} {res.status:15s} {res.iterations:3d} it  "
+              f"ToF {res.tof_s:7.2f} s  m_f {res.final_mass_kg:8.1f} kg  {s['timing_ms']['total']:7.1f} ms",
               file=sys.stderr, flush=True)
     return rows, results
+
+
+def _table(tag: str, rows: list, n_ok: int) -> str:
+    lines = [f"algorithm {tag}",
+             f"{'case':17s} {'status':15s} {'iter':>4s} {'ToF [s]':>8s} {'m_f [kg]':>9s} {'time [ms]':>9s}"]
+    for r in rows:
+        lines.append(f"{r['case']:17s} {r['status']:15s} {r['iterations']:4d} {r['tof_s'] or float('nan'):8.2f} "
+                     f"{r['final_mass_kg'] or float('nan'):9.1f} {r['timing_ms']['total']:9.1f}")
+    lines.append(f"{n_ok}/{len(rows)} converged")
+    return "\n".join(lines)
