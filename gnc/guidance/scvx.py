@@ -549,7 +549,7 @@ class SCvxGuidance:
             problem=pr, sigma_min_hat=self._sig_bounds[0] / sc.sigma, sigma_max_hat=self._sig_bounds[1] / sc.sigma,
             ptr_weight=radius if ptr else 0.0)
 
-    def _result(self, status, msg, traj, history, t_start, ws) -> GuidanceResult:
+    def _result(self, status, msg, traj, history, t_start, ws=None) -> GuidanceResult:
         pr = self.problem
         K = pr.K
         if traj is None:
