@@ -26,6 +26,7 @@ import numpy as np
 
 from gnc.guidance.lcvx_model import (LcvxProblem, evaluate_reference, initial_state_vector, point_mass_defects,
                                      straight_line_reference)
+from gnc.guidance.lcvx_guess import initial_guess_6dof, lcvx_reference
 from gnc.guidance.lcvx_search import FIXED_POINT_MAX, Planner
 
 __all__ = ["LcvxProblem", "LcvxSolution", "solve_lcvx", "solve_at_tf", "initial_guess_6dof", "lcvx_reference",
@@ -35,6 +36,9 @@ OBJECTIVES = ("fuel", "landing-error")
 #: converged: a self-consistent plan (fixed point settled); unsettled: a plan whose linearised drag did not
 #: settle (returned, not to be flown); infeasible: no t_f admits a plan; invalid-input: see the message
 STATUSES = ("converged", "unsettled", "infeasible", "invalid-input")
+#: relative re-integration defects (position / L, velocity / V, mass / m0) under which a plan whose drag terms
+#: still move between iterates counts as converged (its dynamics are met; defects_within_tolerance)
+DEFECT_TOL = (1e-4, 1e-3, 1e-4)
 
 
 @dataclass
@@ -103,8 +107,10 @@ def problem_from_guidance(problem, x0=None, K: int | None = None, aoa: bool = Fa
     x0 : ndarray (14,), optional
         6-DoF state (default the scenario's initial state).  K : nodes (default the problem's).
     aoa : bool
-        Impose the scenario's angle-of-attack limit (Eq. 10) as a cone of half-angle alpha_max about -v_ref on
-        the thrust where the reference's Q exceeds Q_max (x_B along the thrust in the 6-DoF guess).  The
+        Impose the scenario's angle-of-attack limit (Eq. 10) on the thrust direction: a cone of half-angle
+        alpha_max + gimbal_max (the body within alpha_max of -v, the thrust within the gimbal of the body,
+        Eq. 11) about -v_ref where the reference's Q exceeds Q_max.  With alpha_max alone (5 deg above 3 kPa)
+        15 of the 49 default envelope points had no feasible t_f.  The
         planner then starts from the plan without it and keeps a node's trigger once set (the trigger set
         otherwise cycled 13 -> 20 -> 25 nodes into infeasibility on Table 2; test_lcvx_aoa).
 
@@ -124,7 +130,7 @@ def problem_from_guidance(problem, x0=None, K: int | None = None, aoa: bool = Fa
         tilt_max_rad=math.radians(v.limits.tilt_max_deg), final_tilt_max_rad=math.radians(v.engine.gimbal_max_deg),
         glide_slope_rad=math.radians(sc.glide_slope_deg), c_ax=v.aero.c_ax, params=problem.params.copy(),
         K=int(K or problem.K), tf_guess_s=sc.tof_guess_s, tf_min_s=s.sigma_min_s, tf_max_s=s.sigma_max_s,
-        q_max_pa=sc.q_max_pa if aoa else 0.0, alpha_max_rad=math.radians(sc.alpha_max_deg) if aoa else math.pi)
+        q_max_pa=sc.q_max_pa if aoa else 0.0, alpha_max_rad=math.radians(sc.alpha_max_deg + v.engine.gimbal_max_deg) if aoa else math.pi)
 
 
 LcvxProblem.from_guidance_problem = staticmethod(problem_from_guidance)
@@ -210,7 +216,21 @@ def _fuel_plan(pl, prob, ref, free, d_max, t_start, tol_w, objective, message, r
     elif change >= 10 * tol_w:
         status = "unsettled"
         message = (message + "; " if message else "") + f"drag fixed point not settled ({change:.2g} m/s^2)"
-    return _package(pl, prob, objective, res, free, status, message or "ok", reachable, change, t0)
+    sol = _package(pl, prob, objective, res, free, status, message or "ok", reachable, change, t0)
+    if status == "unsettled" and res is not res_b and defects_within_tolerance(prob, sol.defects):
+        sol.status = "converged"    # the terms still move, but the plan is consistent with the dynamics
+        sol.message += " (plan within the defect tolerance)"
+    return sol
+
+
+def defects_within_tolerance(prob: LcvxProblem, defects: dict) -> bool:
+    """Re-integration defects under :data:`DEFECT_TOL` times the problem's own scales (distance to go L, the
+    larger of the initial speed and L / t_guess V, initial mass): for Table 2 2.9 m, 1.3 m/s, 1.4 kg."""
+    from gnc.guidance.lcvx_socp import Scales
+    sc = Scales.for_problem(prob)
+    tol_r, tol_v, tol_m = DEFECT_TOL
+    return bool(defects) and (defects["position_m"] <= tol_r * sc.L and defects["velocity_m_s"] <= tol_v * sc.V
+                              and defects["mass_kg"] <= tol_m * prob.m0_kg)
 
 
 def _starting_reference(pl: Planner, prob: LcvxProblem, objective, tol_w):
@@ -275,112 +295,3 @@ def _package(pl: Planner, prob, objective, res, free, status, message, reachable
     sol.defects = point_mass_defects(prob, t, r, v, m, u)
     sol.solve_time_s = time.perf_counter() - t0
     return sol
-
-
-# ---------------------------------------------------------------------------------------------- 6-DoF guess
-def _attitudes(d: np.ndarray, q_final: np.ndarray) -> np.ndarray:
-    """Quaternions with x_B along the unit rows of ``d``; roll carried node to node backwards from
-    ``q_final`` (y_B projected onto each new normal plane), hemisphere kept continuous."""
-    from gnc.frames import dcm_IB, quat_from_dcm_IB
-    K = d.shape[0]
-    Q = np.empty((K, 4))
-    y = dcm_IB(q_final)[:, 1]
-    for k in range(K - 1, -1, -1):
-        x = d[k]
-        yk = y - (y @ x) * x
-        if np.linalg.norm(yk) < 1e-6:
-            yk = np.cross([0.0, 0.0, 1.0], x) if abs(x[2]) < 0.9 else np.cross([0.0, 1.0, 0.0], x)
-        y = yk / np.linalg.norm(yk)
-        Q[k] = quat_from_dcm_IB(np.column_stack([x, y, np.cross(x, y)]))
-        if k < K - 1 and Q[k] @ Q[k + 1] < 0:
-            Q[k] = -Q[k]
-    return Q
-
-
-def lcvx_reference(problem, x0=None, q0_fixed: bool | None = None, solution: LcvxSolution | None = None,
-                   objective: str = "fuel", aoa: bool | None = None):
-    """:func:`initial_guess_6dof` plus the LCvx solution it came from: ``(X, U, sigma, solution)``, or
-    ``(None, None, None, solution)`` when the planner found no plan (``solution.status`` says why).
-
-    ``aoa`` (default: the problem's ``stc_enable``): plan with the scenario's angle-of-attack cone, falling back
-    to the plan without it when that does not converge."""
-    from gnc.frames import dcm_IB
-    from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX
-    if x0 is None:
-        x0, fixed = problem.initial_state()
-        q0_fixed = fixed if q0_fixed is None else q0_fixed
-    x0 = np.asarray(x0, dtype=float)
-    sol = solution
-    if sol is None:
-        use_aoa = problem.settings.stc_enable if aoa is None else bool(aoa)
-        sol = solve_lcvx(problem_from_guidance(problem, x0, K=problem.K, aoa=use_aoa), objective)
-        if use_aoa and not sol.converged:
-            sol = solve_lcvx(problem_from_guidance(problem, x0, K=problem.K, aoa=False), objective)
-    if not sol.converged or sol.t.size != problem.K:
-        return None, None, None, sol
-    K = problem.K
-    xf = problem.final_state()
-    Tn = np.linalg.norm(sol.T_I, axis=1)
-    d = np.empty((K, 3))
-    for k in range(K):
-        if Tn[k] > 1e-3 * problem.vehicle.engine.thrust_max_n:
-            d[k] = sol.T_I[k] / Tn[k]
-        else:       # coasting: engine first (alpha = pi), never below the horizon
-            s = np.linalg.norm(sol.v_I[k])
-            d[k] = -sol.v_I[k] / s if s > 1e-6 and sol.v_I[k, 0] < 0 else (1.0, 0.0, 0.0)
-    Q = _attitudes(d, xf[I_Q:I_Q + 4])
-    Q[-1] = xf[I_Q:I_Q + 4]
-    if q0_fixed:
-        Q[0] = x0[I_Q:I_Q + 4]
-    X = np.zeros((K, NX))
-    X[:, I_M], X[:, I_R:I_R + 3], X[:, I_V:I_V + 3], X[:, I_Q:I_Q + 4] = sol.m, sol.r_I, sol.v_I, Q
-    X[0, I_M], X[0, I_R:I_R + 3], X[0, I_V:I_V + 3] = x0[I_M], x0[I_R:I_R + 3], x0[I_V:I_V + 3]
-    dt = sol.t_f / (K - 1)
-    w_int = np.zeros((K - 1, 3))
-    for k in range(K - 1):       # body rate of each interval from the attitude change, q' = q (x) [w, 0] / 2
-        dq = _quat_conj_mul(Q[k], Q[k + 1])
-        n = np.linalg.norm(dq[:3])
-        w_int[k] = (2.0 * math.atan2(n, dq[3]) / dt) * (dq[:3] / n) if n > 1e-12 else 0.0
-    W = np.zeros((K, 3))
-    W[0], W[-1] = w_int[0], w_int[-1]
-    W[1:-1] = 0.5 * (w_int[:-1] + w_int[1:])
-    W[:, 0] = 0.0                 # no roll dynamics in Eq. 1 (omega_x stays at its initial value)
-    W[0] = x0[I_W:I_W + 3]
-    W[-1] = xf[I_W:I_W + 3]
-    w_max = math.radians(problem.vehicle.limits.omega_max_deg_s)
-    nrm = np.linalg.norm(W, axis=1, keepdims=True)
-    X[:, I_W:I_W + 3] = np.where(nrm > w_max, W * (w_max / np.maximum(nrm, 1e-12)), W)
-    U = np.zeros((K, NU))
-    for k in range(K):
-        U[k] = dcm_IB(X[k, I_Q:I_Q + 4]).T @ sol.T_I[k]
-    return X, U, float(sol.t_f), sol
-
-
-def initial_guess_6dof(problem, x0=None, q0_fixed: bool | None = None, aoa: bool | None = None):
-    """Cold start of the 6-DoF guidance from the minimum-fuel LCvx plan of the same problem.
-
-    Parameters
-    ----------
-    problem : gnc.guidance.problem.GuidanceProblem
-        Its K, vehicle, environment, scenario and settings define the 3-DoF problem (:func:`problem_from_guidance`).
-    x0 : ndarray (14,), optional
-        Initial state (default the scenario's).  q0_fixed : keep x0's attitude at node 0 (default: scenario's).
-    aoa : bool, optional
-        Plan with the angle-of-attack cone (default: the problem's ``stc_enable``; see :func:`lcvx_reference`).
-
-    Returns
-    -------
-    (X (K, 14), U (K, 3), sigma) or (None, None, None)
-        States ``[m, r_I, v_I, q_BI, omega_B]`` with x_B along the thrust (engine first while coasting, the
-        final attitude at the last node), omega_B from the attitude change (omega_x = 0), thrust in the body
-        frame, sigma = t_f.  None when the LCvx found no plan (:func:`lcvx_reference` returns the reason).
-    """
-    X, U, sigma, _sol = lcvx_reference(problem, x0, q0_fixed, aoa=aoa)
-    return X, U, sigma
-
-
-def _quat_conj_mul(p, q):
-    """``conj(p) (x) q`` (scalar-last Hamilton product): the rotation from p to q in p's body frame."""
-    from gnc.frames import quat_mul
-    pc = np.array([-p[0], -p[1], -p[2], p[3]])
-    return quat_mul(pc, np.asarray(q, float))

@@ -49,6 +49,9 @@ class EnvelopeSpec:
         from gnc.guidance.cases import get_case
         if self.planner not in ("scvx", "lcvx"):
             raise ConfigError(f"--planner: expected scvx or lcvx, got {self.planner!r}")
+        if self.closed_loop and self.planner != "scvx":
+            raise ConfigError("--planner: applies to guidance solves; --closed-loop flies the flight software's "
+                              "own guidance")
         object.__setattr__(self, "cases", tuple(get_case(c).name for c in self.cases))
         if not self.cases:
             raise ConfigError("--case: at least one case")

@@ -126,6 +126,7 @@ def solve_point(inputs: EnvelopeInputs) -> dict:
         ok = sol.status == "converged"
         return {"status": sol.status, "converged": ok, "message": sol.message, "iterations": sol.n_solves,
                 "solve_time_s": sol.solve_time_s, "tof_s": _num(sol.t_f), "final_mass_kg": _num(sol.final_mass_kg),
+                "socp_time_median_s": float(np.median(sol.socp_times_s)) if sol.socp_times_s else None,
                 **{f"defect_{k}": _num(v) for k, v in sol.defects.items()},
                 "passes_check": ok and _passes(sol.defects, inputs.check), "check_model": "point-mass"}
     from gnc.guidance.problem import constraint_violations

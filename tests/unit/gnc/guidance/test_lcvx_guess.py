@@ -8,6 +8,7 @@ import pytest
 
 from gnc.frames import dcm_IB, tilt_angle
 from gnc.guidance.lcvx import initial_guess_6dof, lcvx_reference
+from gnc.guidance.problem import angle_of_attack, dynamic_pressure
 from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX
 
 from lcvx_helpers import guidance_problem
@@ -40,7 +41,16 @@ def test_body_x_along_the_thrust_and_within_the_limits(guess):
         assert np.allclose(dcm_IB(X[k, I_Q:I_Q + 4]) @ U[k], sol.T_I[k], atol=1e-6 * gp.vehicle.engine.thrust_max_n)
     inner = lit.copy()
     inner[-1] = False
-    assert np.all(np.linalg.norm(U[inner, 1:], axis=1) <= 1e-6 * T[inner])      # along x_B
+    # x_B along the thrust, except above Q_max where the thrust is farther than alpha_max from -v: there the
+    # body sits at alpha_max from -v, towards the thrust (the gimbal takes the rest)
+    v = X[:, I_V:I_V + 3]
+    off = np.degrees(np.arccos(np.clip(np.sum(-v * sol.T_I, axis=1) / np.maximum(
+        np.linalg.norm(v, axis=1) * np.linalg.norm(sol.T_I, axis=1), 1e-9), -1, 1)))
+    turned = inner & (dynamic_pressure(gp, X) > gp.scenario.q_max_pa) & (off > gp.scenario.alpha_max_deg)
+    along = inner & ~turned
+    assert np.all(np.linalg.norm(U[along, 1:], axis=1) <= 1e-6 * T[along])
+    aoa = np.degrees(np.pi - angle_of_attack(X))
+    assert np.allclose(aoa[turned], gp.scenario.alpha_max_deg, atol=1e-6)
     gimbal = math.radians(gp.vehicle.engine.gimbal_max_deg)
     assert np.arccos(U[-1, 0] / T[-1]) <= gimbal + 1e-6                          # upright, within the gimbal
     tilt = np.array([tilt_angle(q) for q in X[:, I_Q:I_Q + 4]])
