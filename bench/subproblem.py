@@ -40,6 +40,7 @@ class Conic:
     cones: list
     note: str = ""
     extra: dict = field(default_factory=dict)
+    P: sp.csc_matrix | None = None       # quadratic cost (upper triangle), None = 0
 
     @property
     def n(self) -> int:
@@ -91,7 +92,7 @@ class Solved:
 
 def solve(P: Conic, settings, reps: int = 1) -> Solved:
     """Set up once (timed), then ``reps`` solves through ``update`` (the product path); the median is kept."""
-    Pm = sp.csc_matrix((P.n, P.n))
+    Pm = sp.csc_matrix((P.n, P.n)) if P.P is None else P.P
     t0 = time.perf_counter()
     solver = clarabel.DefaultSolver(Pm, P.c, P.A, P.b, clarabel_cones(P.cones), settings)
     setup = time.perf_counter() - t0
@@ -106,6 +107,12 @@ def solve(P: Conic, settings, reps: int = 1) -> Solved:
         cpus.append(time.process_time() - c0)
     return Solved(str(sol.status), int(sol.iterations), float(np.median(walls)), setup, np.asarray(sol.x),
                   float(sol.obj_val), float(np.median(cpus)))
+
+
+def objective(P: Conic, x: np.ndarray) -> float:
+    """``x'Px / 2 + c'x`` (plus the constant of eliminated variables)."""
+    q = 0.0 if P.P is None else 0.5 * float(x @ (P.P @ x))
+    return q + float(P.c @ x) + P.extra.get("const", 0.0)
 
 
 def cone_residual(P: Conic, x: np.ndarray) -> float:
@@ -132,7 +139,9 @@ def kkt_structure(P: Conic, rng=None) -> sp.csc_matrix:
     n, m = P.n, P.m
     n_big = sum(1 for k, d in P.cones if k == SOC and d > SOC_EXPAND)
     N = n + m + 2 * n_big
-    rows, cols, vals = [np.arange(n)], [np.arange(n)], [np.full(n, 1e-8)]       # P + eps I (P = 0)
+    rows, cols, vals = [np.arange(n)], [np.arange(n)], [np.full(n, 1e-8)]       # P + eps I (diagonal P)
+    if P.P is not None:
+        vals[0] = vals[0] + np.asarray(P.P.diagonal())
     A = P.A.tocoo()
     rows.append(A.col)                                                          # A^T block (upper right)
     cols.append(n + A.row)
@@ -377,8 +386,75 @@ def drop_columns(P: Conic, cols, values) -> Conic:
     keep = np.setdiff1d(np.arange(P.n), cols)
     A = P.A.tocsc()
     b = P.b - A[:, cols] @ np.asarray(values, float)
+    Q = None if P.P is None else P.P.tocsc()[keep][:, keep].tocsc()
     return Conic(P.c[keep], A[:, keep].tocsc(), b, list(P.cones), P.note,
-                 dict(P.extra, kept=keep, const=float(P.c[cols] @ values)))
+                 dict(P.extra, kept=keep, const=float(P.c[cols] @ values)), Q)
+
+
+def drop_rows(P: Conic, rows) -> Conic:
+    """Remove constraint rows (whole second-order cones, or rows of zero / nonnegative cones)."""
+    dead = np.zeros(P.m, dtype=bool)
+    dead[np.asarray(rows, dtype=np.int64)] = True
+    A = P.A.tocsr()
+    blocks = []
+    for (k, d), r in zip(P.cones, _cone_starts(P.cones)):
+        live = np.arange(r, r + d)[~dead[r:r + d]]
+        if k == SOC and live.size not in (0, d):
+            raise ValueError("a second-order cone can only be removed whole")
+        if live.size:
+            blocks.append((k, A[live], P.b[live]))
+    out = _rebuild(blocks, P.n, P.c, P.note, P.extra)
+    out.P = P.P
+    return out
+
+
+def trust_region_rows(layout) -> np.ndarray:
+    """Rows of the paper's trust region (Eqs. 19-20): the per-node cones, their sums, the radius, the
+    |Delta| cone and the sigma trust rows."""
+    K = layout.st.K
+    from gnc.models.dynamics import NU as _nu, NX as _nx
+    r = [layout.r_trx[:, None] + np.arange(1 + _nx)[None, :], layout.r_tru[:, None] + np.arange(1 + _nu)[None, :]]
+    out = np.concatenate([x.ravel() for x in r] + [layout.r_radius, layout.r_radius - K,
+                                                   [layout.r_sig_tr, layout.r_sig_tr + 1]])
+    return np.unique(out.astype(np.int64))
+
+
+def quadratic_trust_region(P: Conic, layout, snap, w: float = 1.0) -> Conic:
+    """Not equivalent (PTR's subproblem): the Eq. 19-20 rows and their variables removed, the trust region as
+    ``w |z - z_bar|^2`` on X, U, sigma (``P = 2 w I`` there, its linear part in ``c``)."""
+    L = layout
+    rows = list(trust_region_rows(L))
+    # the |Delta|_2 <= s_Delta cone: the SOC whose first row holds -1 on s_Delta
+    A = P.A.tocsc()
+    col = A[:, L.is_D]
+    rows += list(range(int(col.indices[0]), int(col.indices[0]) + 1 + L.st.K))
+    Q = drop_rows(P, np.unique(rows))
+    zc = np.concatenate([L.iX.ravel(), L.iU.ravel(), [L.isig]])
+    zbar = np.concatenate([snap.X_bar.ravel(), snap.U_bar.ravel(), [snap.sigma_bar]])
+    c = Q.c.copy()
+    c[zc] -= 2.0 * w * zbar
+    diag = np.zeros(Q.n)
+    diag[zc] = 2.0 * w
+    Q = Conic(c, Q.A, Q.b, Q.cones, "PTR: quadratic trust region, Eq. 19-20 rows removed", Q.extra,
+              sp.diags(diag).tocsc())
+    return drop_columns(Q, [*L.iex, *L.ieu, *L.iD, L.is_D, L.idsig], np.zeros(3 * L.st.K + 2))
+
+
+def quadratic_trust_region_kept_rows(P: Conic, layout, snap, w: float = 1.0) -> Conic:
+    """PTR as the guidance branch solves it: the same quadratic term, the Eq. 19-20 rows kept but inactive
+    (radius 1e3, no price on s_Delta and Delta_sigma)."""
+    L = layout
+    zc = np.concatenate([L.iX.ravel(), L.iU.ravel(), [L.isig]])
+    zbar = np.concatenate([snap.X_bar.ravel(), snap.U_bar.ravel(), [snap.sigma_bar]])
+    c = P.c.copy()
+    c[zc] -= 2.0 * w * zbar
+    c[[L.is_D, L.idsig]] = 0.0
+    b = P.b.copy()
+    b[L.r_radius] = 1e3
+    diag = np.zeros(P.n)
+    diag[zc] = 2.0 * w
+    return Conic(c, P.A, b, list(P.cones), "PTR, Eq. 19-20 rows kept inactive", dict(P.extra),
+                 sp.diags(diag).tocsc())
 
 
 def eliminate_fixed(P: Conic) -> Conic:
@@ -466,12 +542,16 @@ def timed_breakdown(P: Conic, settings, reps: int = 5) -> dict:
 
 # ============================================================================================ the study
 REFORMULATIONS = ("ours", "per-interval nu cones", "fixed states eliminated", "1-norm nu (p - q)",
-                  "per-interval + eliminated")
+                  "per-interval + eliminated", "PTR, Eq. 19-20 rows kept inactive", "PTR, Eq. 19-20 rows removed")
 
 
-def reformulate(name: str, P: Conic, layout) -> Conic:
+def reformulate(name: str, P: Conic, layout, snap=None) -> Conic:
     if name == "ours":
         return P
+    if name == "PTR, Eq. 19-20 rows kept inactive":
+        return quadratic_trust_region_kept_rows(P, layout, snap)
+    if name == "PTR, Eq. 19-20 rows removed":
+        return quadratic_trust_region(P, layout, snap)
     if name == "per-interval nu cones":
         return split_nu_cone(P, layout)
     if name == "fixed states eliminated":
@@ -483,10 +563,15 @@ def reformulate(name: str, P: Conic, layout) -> Conic:
     raise ValueError(name)
 
 
-def reformulation_study(problems: list, layout, reps: int = 2) -> list[dict]:
+def reformulation_study(problems: list, layout, reps: int = 2, snaps=None) -> list[dict]:
     """Each reformulation of every subproblem solved by Clarabel at the loop's tolerance (round-robin over
-    ``reps``): total time, IP iterations, per-IP-iteration time, KKT size and one LDL factorisation + solve."""
-    forms = {name: [(tol, reformulate(name, P, layout)) for tol, P in problems] for name in REFORMULATIONS}
+    ``reps``): CPU time, IP iterations, per-IP-iteration time, KKT size and one LDL factorisation + solve.
+    The two PTR rows compare the quadratic trust region (weight 1) with the paper's rows kept inactive
+    against the same without them (their objectives compare with each other, not with ours)."""
+    snaps = snaps or [None] * len(problems)
+    names = [n for n in REFORMULATIONS if snaps[0] is not None or not n.startswith("PTR")]
+    forms = {name: [(tol, reformulate(name, P, layout, sn)) for (tol, P), sn in zip(problems, snaps)]
+             for name in names}
     walls = {name: [] for name in forms}
     its = {}
     objs = {}
@@ -497,14 +582,15 @@ def reformulation_study(problems: list, layout, reps: int = 2) -> list[dict]:
                 r = solve(P, base_settings(tol))
                 tot += r.cpu_s
                 n += r.iterations
-                ob.append(r.obj + P.extra.get("const", 0.0))
+                ob.append(objective(P, r.x))
             walls[name].append(tot)
             its[name] = n
             objs[name] = ob
     out = []
     for name, ps in forms.items():
         w = float(np.median(walls[name]))
-        d = [abs(a - b) / max(1.0, abs(b)) for a, b in zip(objs[name], objs["ours"])]
+        ref = "PTR, Eq. 19-20 rows kept inactive" if name.startswith("PTR") else "ours"
+        d = [abs(a - b) / max(1.0, abs(b)) for a, b in zip(objs[name], objs[ref])]
         out.append(dict(name=name, note=ps[0][1].note, wall_s=w, ip_iterations=its[name],
                         per_ip_iteration_s=w / max(its[name], 1), obj_rel_diff_max=float(max(d)),
                         kkt=kkt_size(ps[0][1]), ldl=time_ldl(ps[0][1], reps=10)))
@@ -518,9 +604,11 @@ def study(case: str = "SCVxTime1", K: int | None = None, quick: bool = True, pro
     pr, g, res, caps = capture_subproblems(case, K)
     layout = caps[0][1].layout
     problems = [(tol, from_snapshot(s)) for tol, s in caps]
+    snaps = [s for _, s in caps]
     if quick:                                  # first, middle and last (the tight one) subproblems
         pick = sorted({0, len(problems) // 2, len(problems) - 1})
         problems = [problems[i] for i in pick]
+        snaps = [snaps[i] for i in pick]
     P0 = problems[0][1]
     say(f"subproblem study {case}: KKT and LDL")
     size = kkt_size(P0)
@@ -532,7 +620,7 @@ def study(case: str = "SCVxTime1", K: int | None = None, quick: bool = True, pro
     variants = SETTINGS_VARIANTS if not quick else [v for v in SETTINGS_VARIANTS if v[0] in QUICK_SETTINGS]
     sett = settings_study(problems, reps=1 if quick else 3, variants=variants)
     say(f"subproblem study {case}: reformulations")
-    ref = reformulation_study(problems, layout, reps=1 if quick else 3)
+    ref = reformulation_study(problems, layout, reps=1 if quick else 3, snaps=snaps)
     return dict(case=case, K=pr.K, loop_iterations=res.iterations, subproblems=len(problems),
                 tolerances=[t for t, _ in problems], kkt=size, ldl=ldl, breakdown=br, breakdown_no_ir=br_noir,
                 settings=sett, reformulations=ref)

@@ -88,3 +88,17 @@ def test_timers_parse_a_solver():
     s.solve()
     t = clarabel_timers(s)
     assert t.get("IP_iteration", 0.0) > 0.0 and "kkt_update" in t
+
+
+def test_inactive_trust_rows_can_go_under_a_quadratic_trust_region(snap, ours):
+    """With the trust region as a quadratic cost, the paper's Eq. 19-20 rows (radius 1e3, unpriced) never bind:
+    removing them and their variables leaves the optimum where it was."""
+    from bench.subproblem import objective, quadratic_trust_region, quadratic_trust_region_kept_rows
+    P, _ = ours
+    L = snap.layout
+    kept = quadratic_trust_region_kept_rows(P, L, snap, 1.0)
+    gone = quadratic_trust_region(P, L, snap, 1.0)
+    rk, rg = solve(kept, base_settings(1e-9)), solve(gone, base_settings(1e-9))
+    assert rk.status == "Solved" and rg.status == "Solved"
+    assert objective(gone, rg.x) == pytest.approx(objective(kept, rk.x), rel=1e-6, abs=1e-7)
+    assert gone.m < kept.m - 14 * L.st.K and gone.n == kept.n - 3 * L.st.K - 2
