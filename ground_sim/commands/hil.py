@@ -265,10 +265,11 @@ def run_proxy(args) -> int:
 # ---------------------------------------------------------------------------------------------- run
 def _guidance_mode(args) -> None:
     """The manifest's guidance mode of the flight software these HIL options give."""
-    from flight_sw.hil.fsw_node import fsw_params
+    from flight_sw.assembly import FswChoices, fsw_params
     from ground_sim.commands.sim import guidance_mode
     if getattr(args, "manifest", None) is not None:
-        args.manifest["guidance"] = guidance_mode(fsw_params(args.rate, args.guidance_budget, args.guidance_latency))
+        args.manifest["guidance"] = guidance_mode(fsw_params(FswChoices(
+            rate_hz=args.rate, guidance_budget_s=args.guidance_budget, guidance_latency_s=args.guidance_latency)))
 
 
 def _watched(args, cfg, run_hil):
