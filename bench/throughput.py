@@ -4,7 +4,7 @@ included) and Monte Carlo runs per minute on 2 worker processes.
 * :func:`sil_realtime` flies ``rlv sim --deterministic`` (``run_sil`` with ``FswParams.deterministic()``, the
   nominal LosslessTime2 flight to touchdown), by default twice in this process -- the first flight pays
   JIT-cache loading and Clarabel set-ups -- and reports the last, split into guidance (every
-  ``GuidanceWorker.request``: the initial plan, fall-backs and re-plans), the control task (the scheduler's
+  ``SCvxGuidance.solve``: the initial plan, fall-backs and re-plans), the control task (the scheduler's
   timer), plant stepping and everything else (scheduling, interfaces, telemetry, the SIL loop).
 * :func:`montecarlo_rate` runs a small closed-loop campaign (``run_campaign``, the default dispersions) on a
   local pool of 2 workers and reports runs / minute of wall time (worker start-up included, as a user sees it)
@@ -42,14 +42,14 @@ def _timed(cls, name: str):
 
 def sil_realtime(flights: int = 2, t_max_s: float = 200.0) -> tuple[dict, object]:
     """The figures of the last of ``flights`` deterministic nominal flights, and its ``SilResult``."""
-    from flight_sw.guidance_task import GuidanceWorker
     from flight_sw.params import load_fsw
+    from gnc.guidance.scvx import SCvxGuidance
     from ground_sim.plant.plant import Plant
     from ground_sim.sil import SilConfig, run_sil
     out = []
     for i in range(flights):
         plant, r1 = _timed(Plant, "step")
-        guid, r2 = _timed(GuidanceWorker, "request")     # every plan: the initial one, fall-backs, re-plans
+        guid, r2 = _timed(SCvxGuidance, "solve")     # every plan, whichever path of the FSW asked for it
         try:
             c0 = time.process_time()
             t0 = time.perf_counter()
