@@ -55,7 +55,7 @@ def test_a_begin_marker_without_its_end_names_file_and_block():
 def test_render_body_carries_the_command_output_and_a_readable_stamp():
     body = report.render_body(Block("solve", "solve"), "rlv solve", "line 1\nline 2\n", stamp())
     assert "```text\n$ rlv solve\nline 1\nline 2\n```" in body
-    assert report.read_stamp(body) == {"commit": "c" * 40, "dirty": False, "tree": "a" * 40}
+    assert report.read_stamp(body) == {"commit": "c" * 12, "dirty": False, "tree": "a" * 40}
     visible = body.splitlines()[-1]
     for part in ("commit cccccccccccc (clean)", "CPU X, 2 cores", "1.00 / 0.50 / 0.25 before",
                  "2.00 / 1.00 / 0.50 after", "2026-12-17 05:00 UTC", "1.5 s wall"):
