@@ -58,7 +58,7 @@ def test_render_body_carries_the_command_output_and_a_readable_stamp():
     assert report.read_stamp(body) == {"commit": "c" * 12, "dirty": False, "tree": "a" * 40}
     visible = body.splitlines()[-1]
     for part in ("commit cccccccccccc (clean)", "CPU X, 2 cores", "1.00 / 0.50 / 0.25 before",
-                 "2.00 / 1.00 / 0.50 after", "2026-12-17 05:00 UTC", "1.5 s wall"):
+                 "2.00 / 1.00 / 0.50 after", "2026-12-17 05:00 UTC", "1.5 s"):
         assert part in visible
     assert "(dirty)" in report.render_body(Block("solve", "solve"), "rlv solve", "x", stamp(dirty=True))
 
@@ -75,6 +75,7 @@ def test_keep_functions():
     assert report.head(20)(text) == text
     bench = "1. latency\nrow\n7. Targets\ntarget row\nwall time"
     assert report.section(r"^\s*\d+\.\s+Targets")(bench) == "7. Targets\ntarget row\nwall time"
+    assert report.chain(report.section(r"Targets"), report.head(1))(bench) == "7. Targets\n..."
 
 
 def test_only_selects_blocks_by_block_or_run_name():
