@@ -144,7 +144,7 @@ BLOCKS = {b.name: b for b in (
     Block("replay-short", "replay", keep=head(2)),
     Block("sim", "sim"),
     Block("study", "study"),
-    Block("study-short", "study", keep=head(5)),
+    Block("study-short", "study", keep=head(4)),
     Block("hil-lockstep", "hil-lockstep"),
     Block("hil-lockstep-short", "hil-lockstep", keep=head(3)),
     Block("hil-acceptance", "hil-acceptance"),
@@ -153,7 +153,7 @@ BLOCKS = {b.name: b for b in (
     Block("montecarlo", "montecarlo"),
     Block("montecarlo-short", "montecarlo", keep=head(4)),
     Block("bench-targets", "bench-quick", keep=section(r"^\s*\d+\.\s+Targets")),
-    Block("bench-targets-short", "bench-quick", keep=chain(section(r"^\s*\d+\.\s+Targets"), head(6))),
+    Block("bench-targets-short", "bench-quick", keep=chain(section(r"^\s*\d+\.\s+Targets"), head(5))),
     Block("cli-reference", "cli-reference", markdown=True),
 )}
 

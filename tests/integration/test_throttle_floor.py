@@ -59,7 +59,7 @@ def test_plan_respects_the_floor_where_the_papers_plan_does_not(case):
 def test_flight_software_passes_the_switch_to_its_guidance():
     from flight_sw.assembly import build_guidance
     from flight_sw.params import load_fsw
-    assert load_fsw().guidance.throttle_floor is False          # shipped: the paper's T_min (README)
+    assert load_fsw().guidance.throttle_floor is False          # shipped: the paper's T_min (docs/guidance.md)
     pr, _g = build_guidance("SCVxTime1", 10, False, throttle_floor=True)
     assert pr.settings.throttle_floor and pr.consts.t_vac_min_hat > 0
     pr, _g = build_guidance("SCVxTime1", 10, False)
