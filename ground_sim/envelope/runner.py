@@ -122,10 +122,11 @@ def solve_point(inputs: EnvelopeInputs) -> dict:
     if inputs.planner == "lcvx":
         from gnc.guidance.lcvx import problem_from_guidance, solve_lcvx
         g = _guidance(inputs.case, inputs.nodes, sc)
-        sol = solve_lcvx(problem_from_guidance(g.problem, x0))
+        sol = solve_lcvx(problem_from_guidance(g.problem, x0, aoa=g.problem.settings.stc_enable))
         ok = sol.status == "converged"
         return {"status": sol.status, "converged": ok, "message": sol.message, "iterations": sol.n_solves,
                 "solve_time_s": sol.solve_time_s, "tof_s": _num(sol.t_f), "final_mass_kg": _num(sol.final_mass_kg),
+                "socp_time_median_s": float(np.median(sol.socp_times_s)) if sol.socp_times_s else None,
                 **{f"defect_{k}": _num(v) for k, v in sol.defects.items()},
                 "passes_check": ok and _passes(sol.defects, inputs.check), "check_model": "point-mass"}
     from gnc.guidance.problem import constraint_violations
