@@ -176,7 +176,7 @@ class TelemetryParams:
     capacity: int = 20000                # records preallocated (20000 at 10 Hz = 2000 s)
 
     def validate(self):
-        _require(self.capacity >= 1, "capacity: must be >= 1")
+        _require(1 <= self.capacity <= 200_000, f"capacity: must be in [1, 200000] records, got {self.capacity}")
 
 
 @dataclass(frozen=True)

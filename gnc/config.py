@@ -22,8 +22,12 @@ __all__ = [
     "ConfigError", "build", "read_toml", "data_path", "load_table",
     "MassProps", "Engine", "Geometry", "Aero", "Limits", "Vehicle",
     "Environment", "BoundaryState", "Scenario", "Weights", "Guidance",
-    "load_vehicle", "load_environment", "load_scenario", "load_guidance",
+    "load_vehicle", "load_environment", "load_scenario", "load_guidance", "MAX_NODES",
 ]
+
+
+#: most nodes a guidance problem may have (the paper flies K = 30; the SOCP grows as K^2 in memory)
+MAX_NODES = 500
 
 
 class ConfigError(ValueError):
@@ -354,7 +358,7 @@ class Guidance:
     throttle_floor: bool = False
 
     def validate(self):
-        _require(self.nodes >= 3, f"nodes: K must be >= 3 (got {self.nodes})")
+        _require(3 <= self.nodes <= MAX_NODES, f"nodes: K must be >= 3 and <= {MAX_NODES} (got {self.nodes})")
         _require(self.max_iterations >= 1, "max_iterations: must be >= 1")
         _require(self.time_budget_s > 0, "time_budget_s: must be > 0")
         _require(self.tol_virtual > 0 and self.tol_step > 0 and self.tol_sigma > 0, "tolerances must be > 0")

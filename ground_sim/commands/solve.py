@@ -36,9 +36,18 @@ def case_name(text: str) -> str:
     return text
 
 
+def node_count(text: str) -> int:
+    """argparse type: the number of nodes K, in [3, gnc.config.MAX_NODES]."""
+    from gnc.config import MAX_NODES
+    k = positive_int(text)
+    if not 3 <= k <= MAX_NODES:
+        raise argparse.ArgumentTypeError(f"K must be >= 3 and <= {MAX_NODES}, got {text!r}")
+    return k
+
+
 def add_problem_args(p) -> None:
     p.add_argument("--case", type=case_name, default="SCVxTime1", help="Table 1 case name (default SCVxTime1)")
-    p.add_argument("--nodes", type=positive_int, default=None, help="number of nodes K (default: guidance.toml)")
+    p.add_argument("--nodes", type=node_count, default=None, help="number of nodes K (default: guidance.toml)")
     p.add_argument("--vehicle", type=Path, default=None, help="vehicle TOML (default: shipped reference)")
     p.add_argument("--environment", type=Path, default=None, help="environment TOML")
     p.add_argument("--scenario", type=Path, default=None, help="scenario TOML (default: Table 2)")
