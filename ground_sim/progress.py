@@ -115,3 +115,30 @@ class HilWatcher:
                 self._say(f"flight ended: {ps.get('stop_reason', '?')}"
                           + (f" ({plant['reason']})" if plant.get("reason") else
                              f" at t = {t:.1f} s" if isinstance(t, (int, float)) else "") + "; stopping the nodes")
+
+
+class SimProgress:
+    """``SilConfig.progress`` of ``rlv sim``: one line every 10 s of simulated time (flight time, mode, altitude,
+    speed, plans in force) plus every mode change since the previous line."""
+
+    def __init__(self, label: str = "sim", stream=None):
+        self.label, self.stream = label, stream
+        self._seen = 0
+        self.lines: list[str] = []
+
+    def __call__(self, sensor, fsw) -> None:
+        import math
+        for tr in fsw.modes.transitions[self._seen:]:
+            self._say(f"t = {tr.t_s:6.1f} s  mode -> {_mode_label(tr.target)} ({tr.reason})")
+        self._seen = len(fsw.modes.transitions)
+        r, v = sensor.r_I_m, sensor.v_I_m_s
+        self._say(f"t = {sensor.t_s:6.1f} s  {_mode_label(fsw.mode):15s} altitude {r[0] / 1e3:7.2f} km  "
+                  f"speed {math.sqrt(sum(x * x for x in v)):7.1f} m/s  plans {fsw.store.activated}")
+
+    def _say(self, text: str) -> None:
+        self.lines.append(text)
+        say(f"{self.label}: {text}", self.stream)
+
+
+def _mode_label(mode) -> str:
+    return getattr(mode, "label", None) or str(mode)

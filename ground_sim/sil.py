@@ -70,6 +70,10 @@ class SilSection:
             raise ConfigError("t_max_s: must be > 0")
 
 
+#: simulated seconds between two calls of ``SilConfig.progress``
+PROGRESS_EVERY_S = 10.0
+
+
 @dataclass
 class SilConfig:
     case: str = "LosslessTime2"
@@ -86,6 +90,8 @@ class SilConfig:
     # truth dispersions (Monte Carlo): callable(plant_cfg, vehicle, initial) -> (plant_cfg, truth_vehicle,
     # initial); the flight software keeps the nominal vehicle and sees the dispersed initial state
     perturb: Callable | None = None
+    # progress (rlv sim): called as progress(sensor, fsw) every PROGRESS_EVERY_S of simulated time
+    progress: Callable | None = None
 
     def validate(self):
         if self.aero not in AERO_CHOICES:
@@ -247,9 +253,12 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
     truth = [plant.telemetry_row()]
     sensor_faults = [f for f in cfg.faults if f.kind.startswith("sensor")]
     ticks = 0
+    prog_div = max(1, int(round(PROGRESS_EVERY_S * base_hz)))
     while not plant.done:
         sens = plant.step(cmd)
         ticks += 1
+        if cfg.progress is not None and ticks % prog_div == 0:
+            cfg.progress(sens, fsw)
         feed = sens
         for f in sensor_faults:
             if f.active(sens.t_s):

@@ -132,6 +132,9 @@ def run(args) -> int:
     if getattr(args, "manifest", None) is not None:
         args.manifest["guidance"] = mode
     note_kernels(("guidance", "control", "plant"))
+    if cfg is not None:
+        from ground_sim.progress import SimProgress
+        cfg.progress = SimProgress()
     result = _refly(campaign_run) if cfg is None else run_sil(cfg)
     s = result.summary
     if args.out:

@@ -38,3 +38,20 @@ def test_hil_watcher_reports_nodes_flight_and_end(tmp_path):
                    "flight time t =", "flight ended: event (touchdown)"):
         assert needle in text, text
     assert out.getvalue().count("hil: ") == len(w.lines)
+
+
+def test_sim_progress_lines_and_mode_changes():
+    from types import SimpleNamespace as NS
+    from flight_sw.modes import Mode, Transition
+    modes = NS(transitions=[Transition(0.0, Mode.ENTRY, Mode.POWERED_DESCENT, "first plan active")])
+    fsw = NS(modes=modes, mode=Mode.POWERED_DESCENT, store=NS(activated=2))
+    out = io.StringIO()
+    p = progress.SimProgress(stream=out)
+    p(NS(t_s=10.0, r_I_m=(12000.0, 0.0, 0.0), v_I_m_s=(-300.0, 0.0, 400.0)), fsw)
+    modes.transitions.append(Transition(71.6, Mode.POWERED_DESCENT, Mode.TERMINAL, "terminal entry"))
+    fsw.mode = Mode.TERMINAL
+    p(NS(t_s=80.0, r_I_m=(0.0, 0.0, 0.0), v_I_m_s=(0.0, 0.0, 0.0)), fsw)
+    assert p.lines[0].startswith("t =    0.0 s  mode -> powered_descent")
+    assert "altitude   12.00 km" in p.lines[1] and "speed   500.0 m/s" in p.lines[1] and "plans 2" in p.lines[1]
+    assert "mode -> terminal (terminal entry)" in p.lines[2] and p.lines[3].split()[4] == "terminal"
+    assert out.getvalue().count("sim: ") == 4
