@@ -32,6 +32,8 @@ __all__ = ["CampaignSpec", "CampaignResult", "CampaignRun", "run_campaign", "loa
            "journal_row", "table_rows", "HARD_TIMEOUT_GRACE", "code_version"]
 
 FORMAT = "rlv-montecarlo/1"
+#: most runs of one campaign (every pending run is submitted up front: the bound keeps that in memory)
+MAX_RUNS = 1_000_000
 
 
 def HARD_TIMEOUT_GRACE(timeout_s: float) -> float:
@@ -49,8 +51,8 @@ class CampaignSpec:
     timeout_s: float | None = None          # None: the file's [campaign].run_timeout_s
 
     def __post_init__(self):
-        if not (isinstance(self.runs, int) and self.runs >= 1):
-            raise ConfigError(f"runs: must be an integer >= 1, got {self.runs!r}")
+        if not (isinstance(self.runs, int) and 1 <= self.runs <= MAX_RUNS):
+            raise ConfigError(f"runs: must be an integer in [1, {MAX_RUNS}], got {self.runs!r}")
         if not (isinstance(self.seed, int) and self.seed >= 0):
             raise ConfigError(f"seed: must be an integer >= 0, got {self.seed!r}")
         object.__setattr__(self, "run_function", run_function_name(self.run_function))

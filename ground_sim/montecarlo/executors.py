@@ -83,6 +83,8 @@ class SerialExecutor:
 
 
 # ---------------------------------------------------------------------------------------------- local pool
+#: most local worker processes (or LocalCluster workers) one campaign may start
+MAX_WORKERS = 256
 _THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 _ENV_LOCK = threading.Lock()
 
@@ -414,8 +416,8 @@ class DaskExecutor:
 
 def check_scheduler(scheduler: str | None, workers: int | None = None) -> None:
     """Validate ``--scheduler`` / ``--workers`` without starting anything (ValueError naming the option)."""
-    if workers is not None and workers < 0:
-        raise ValueError(f"--workers: must be >= 0, got {workers}")
+    if workers is not None and not 0 <= workers <= MAX_WORKERS:
+        raise ValueError(f"--workers: must be in [0, {MAX_WORKERS}], got {workers}")
     if scheduler:
         if scheduler != "local" and "://" not in scheduler:
             raise ValueError(f"--scheduler: expected 'local' or an address like tcp://host:8786, got {scheduler!r}")

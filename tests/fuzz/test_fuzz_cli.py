@@ -87,7 +87,8 @@ def stubbed():
     mp.undo()
 
 
-NUMBERS = ["1", "0", "-1", "3", "30", "nan", "inf", "-inf", "1e308", "1e400", "abc", "", "0x10", "2.5", "-0"]
+NUMBERS = ["1", "0", "-1", "3", "30", "nan", "inf", "-inf", "1e308", "1e400", "abc", "", "0x10", "2.5", "-0",
+           "100000000", "1000000000"]
 
 
 def _paths(d: Path, shipped: str) -> list[str]:
@@ -220,6 +221,9 @@ def test_random_command_lines_follow_the_error_policy(data, files, stubbed, tmp_
 
 @pytest.mark.parametrize("argv, needle", [
     (["solve", "--nodes", "0"], "--nodes"),
+    (["solve", "--nodes", "100000000"], "K must be"),                      # resource limits, up front
+    (["montecarlo", "--runs", "1000000000", "--workers", "0"], "runs"),
+    (["montecarlo", "--runs", "3", "--workers", "100000"], "--workers"),
     (["solve", "--budget", "nan"], "--budget"),
     (["solve", "--case", "Nope"], "Nope"),
     (["solve", "--scenario", "{d}/bad_utf8.toml"], "bad_utf8.toml: not UTF-8"),
