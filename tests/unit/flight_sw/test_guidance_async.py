@@ -1,15 +1,21 @@
-"""The asynchronous guidance worker of the HIL flight-software node, with a scripted solver and plan store
-(process and thread workers; bounded waits; no timing assertions)."""
+"""The asynchronous guidance worker (flight_sw/guidance_async.py), with a scripted solver and plan store
+(process and thread workers; bounded waits; no timing assertions); a worker process dies with its parent."""
 from __future__ import annotations
 
+import multiprocessing as mp
+import os
+import signal
+import subprocess
+import sys
 import time
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from flight_sw.hil.fsw_node import AsyncGuidanceWorker, FswNodeConfig, _stale
+from flight_sw.guidance_async import WATCHDOG_PERIOD_S, AsyncGuidanceWorker, die_with_parent
 
 
 @dataclass
@@ -134,14 +140,65 @@ def test_initial_request_waits_and_uses_its_latency_and_budget():
         w.close()
 
 
-def test_stale_sample_and_config_checks():
-    a = np.arange(16.0)
-    a[15] = 1.0
-    s = _stale(a)
-    assert s[15] == 0.0 and a[15] == 1.0 and np.array_equal(s[:15], a[:15])
-    with pytest.raises(ValueError, match="guidance"):
-        FswNodeConfig(guidance="gpu").validate()
-    with pytest.raises(ValueError, match="unknown guidance case"):
-        FswNodeConfig(case="NoSuchCase").validate()
-    with pytest.raises(ValueError, match="guidance_nice"):
-        FswNodeConfig(guidance_nice=40).validate()
+_ORPHAN_PROBE = """
+import sys, time
+sys.path.insert(0, {here!r})
+from test_guidance_async import Inner
+from flight_sw.guidance_async import WATCHDOG_PERIOD_S, AsyncGuidanceWorker, die_with_parent
+w = AsyncGuidanceWorker(Inner(), lambda: 0.0, "process")
+print(w.stats()["pid"], flush=True)
+time.sleep(60)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc (Linux)")
+def test_worker_process_dies_with_its_parent():
+    """SIGKILL of the process that started a worker (no chance to stop it): the worker goes too, by the
+    parent-death signal or, failing that, its watchdog on the parent pid."""
+    here = str(Path(__file__).parent)
+    parent = subprocess.Popen([sys.executable, "-c", _ORPHAN_PROBE.format(here=here)], stdout=subprocess.PIPE,
+                              text=True, env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    try:
+        line = parent.stdout.readline()
+        assert line.strip().isdigit(), line
+        worker = int(line)
+        assert _alive(worker)
+        parent.send_signal(signal.SIGKILL)
+        parent.wait(10.0)
+        t_end = time.monotonic() + 10.0 * WATCHDOG_PERIOD_S + 5.0
+        while _alive(worker) and time.monotonic() < t_end:
+            time.sleep(0.05)
+        assert not _alive(worker)
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+            parent.wait(5.0)
+
+
+def test_die_with_parent_arms_the_signal_and_survives_a_living_parent():
+    ok = {}
+
+    def child(conn):
+        conn.send(die_with_parent(os.getppid(), period_s=0.05))
+        time.sleep(0.3)                       # the watchdog runs and finds the parent alive
+        conn.send("alive")
+
+    a, b = mp.get_context("fork").Pipe()
+    p = mp.get_context("fork").Process(target=child, args=(b,))
+    p.start()
+    try:
+        assert a.poll(20.0)
+        ok["armed"] = a.recv()
+        assert a.poll(20.0) and a.recv() == "alive"
+    finally:
+        p.join(10.0)
+    assert p.exitcode == 0
+    assert ok["armed"] is (sys.platform.startswith("linux"))
