@@ -6,20 +6,23 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ground_sim.commands.solve import case_name, node_count
+from ground_sim.errors import nonneg_int, positive_float
+
 
 def register(sub) -> None:
     p = sub.add_parser("envelope", help="solve (or fly, --closed-loop) a grid of initial conditions around Table 2")
-    p.add_argument("--case", action="append", default=None,
+    p.add_argument("--case", action="append", type=case_name, default=None,
                    help="Table 1 case (repeatable; default SCVxTime1 and LosslessTime2)")
     p.add_argument("--planner", choices=("scvx", "lcvx"), default="scvx", help="guidance planner (default scvx)")
     p.add_argument("--grid", type=Path, default=None, help="grid TOML (default ground_sim/data/envelope_default.toml)")
-    p.add_argument("--nodes", type=int, default=None, help="number of nodes K (default: guidance.toml)")
+    p.add_argument("--nodes", type=node_count, default=None, help="number of nodes K (default: guidance.toml)")
     p.add_argument("--closed-loop", action="store_true", help="fly every point through the SIL instead")
     p.add_argument("--scenario-aoa", action="store_true",
                    help="the scenario's angle-of-attack limits instead of the flight software's (fsw.toml)")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = serial; default: cores)")
+    p.add_argument("--workers", type=nonneg_int, default=None, help="local worker processes (0 = serial; default: cores)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler: 'local' or tcp://host:port")
-    p.add_argument("--timeout", type=float, default=300.0, help="per-point timeout in seconds (default 300)")
+    p.add_argument("--timeout", type=positive_float, default=300.0, help="per-point timeout in seconds (default 300)")
     p.add_argument("--resume", action="store_true", help="continue the envelope recorded in --out")
     p.add_argument("--out", type=Path, default=None, help="directory for the results (default out/envelope)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")

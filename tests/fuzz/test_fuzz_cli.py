@@ -71,6 +71,7 @@ def stubbed():
     import ground_sim.hil.plant_node as plant_node
     import ground_sim.hil.proxy as proxy
     import ground_sim.hil.run as hil_run
+    import ground_sim.envelope.campaign as envelope
     import ground_sim.montecarlo.campaign as campaign
     import ground_sim.replay as replay
     import ground_sim.sil as sil
@@ -79,6 +80,7 @@ def stubbed():
     mp.setattr(sil, "run_sil", _reached)
     mp.setattr(replay, "build_plant", _reached)
     mp.setattr(campaign, "make_executor", _reached)
+    mp.setattr(envelope, "make_executor", _reached)
     mp.setattr(fsw_node, "run_fsw_node", _reached)
     mp.setattr(plant_node, "run_plant_node", _reached)
     mp.setattr(proxy, "run_proxy", _reached)
@@ -125,6 +127,10 @@ OPTIONS = {
                       "--run-function": ["open_loop", "closed_loop", "os:system", "nope", "a:b"],
                       "--scheduler": ["local", "bogus", "tcp://127.0.0.1:1"], "--json": "flag", "--no-plots": "flag",
                       "--trust-manifest": "flag"},
+    ("envelope",): {"--case": "case", "--planner": ["scvx", "lcvx", "x"],
+                    "--grid": "file:ground_sim/data/envelope_default.toml",
+                    "--nodes": "num", "--closed-loop": "flag", "--workers": "num", "--timeout": "num",
+                    "--scheduler": ["local", "bogus"], "--resume": "flag", "--out": "out", "--json": "flag"},
     ("hil", "fsw"): {"--case": "case", "--bind": ["127.0.0.1:0", "0.0.0.0:47101", "x", "127.0.0.1:99999", ":1"],
                      "--plant": ["127.0.0.1:47100", "10.0.0.1:5"], "--rate": "num", "--timeout": "num",
                      "--scenario": "file:gnc/data/scenario_table2.toml", "--guidance": ["process", "thread", "x"],
@@ -178,6 +184,8 @@ def command_lines(draw, d: Path):
                                       ["--seed", "-3"], ["--out", str(d / "foreign")]]))
     if draw(st.integers(0, 9)) == 0:
         argv.insert(draw(st.integers(0, len(argv))), draw(st.text(max_size=6)))
+    if cmd == ("envelope",) and "--out" not in argv:    # its default folder is ./out/envelope: keep tests out
+        argv += ["--out", str(d / "envelope_out")]
     return argv
 
 
