@@ -156,14 +156,14 @@ def build_manifest(command: str, argv=None, guidance: dict | None = None, starte
     return jsonable(m)
 
 
-def write_manifest(out_dir: str | Path, manifest: dict, **finished) -> Path:
-    """Write ``out_dir/manifest.json`` (``finished``: fields added at the end, e.g. ``finished_utc``,
-    ``exit_code``) atomically; returns its path."""
+def write_manifest(out_dir: str | Path, manifest: dict, **fields) -> Path:
+    """Write ``out_dir/manifest.json`` atomically, with ``fields`` added (``status``; with ``exit_code`` also
+    ``finished_utc``, the time of this call); returns its path."""
     out = Path(out_dir)
     m = dict(manifest)
-    if finished:
+    if "exit_code" in fields:
         m["finished_utc"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-        m.update(jsonable(finished))
+    m.update(jsonable(fields))
     path = out / "manifest.json"
     tmp = out / f".manifest.json.tmp-{os.getpid()}"
     tmp.write_text(json.dumps(m, indent=2) + "\n")

@@ -46,3 +46,9 @@ def test_json_summary_carries_the_manifest(capsys):
     cli.emit(Args(), {"status": "converged", "x": np.float32(2.0)}, "human")
     out = json.loads(capsys.readouterr().out)
     assert out["manifest"] == {"command": "rlv solve"} and out["x"] == 2.0
+
+
+def test_a_running_manifest_has_no_finish_time(tmp_path):
+    write_manifest(tmp_path, build_manifest("sim", ["rlv", "sim"]), status="running")
+    back = json.loads((tmp_path / "manifest.json").read_text())
+    assert back["status"] == "running" and "finished_utc" not in back and "exit_code" not in back
