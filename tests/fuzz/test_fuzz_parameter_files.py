@@ -42,14 +42,33 @@ def _gnc_problem(kind):
     return load
 
 
+def _fly_replay(scenario_path):
+    """Build the replay plant of ``scenario_path`` and step it 50 ticks (a defined ending -- an event, a
+    non-finite state -- is fine; an exception other than ConfigError is not)."""
+    from ground_sim.replay import build_plant, load_commands, load_replay_scenario
+    sc, spath = load_replay_scenario(scenario_path)
+    cmd = load_commands(ROOT / "ground_sim/data/replay_default_commands.csv").command(0)
+    plant = build_plant(sc, spath, cmd)
+    for _ in range(50):
+        if plant.done:
+            break
+        plant.step(cmd)
+    return plant
+
+
 def _replay(path):
-    from ground_sim.replay import load_replay_scenario
-    return load_replay_scenario(path)
+    return _fly_replay(path)
 
 
 def _plant(path):
     from ground_sim.plant.config import load_plant_config
-    return load_plant_config(path)
+    load_plant_config(path)
+    scen = ft.load(ROOT / "ground_sim/data/replay_default.toml")
+    scen["replay"]["plant_file"] = str(path)
+    scen["replay"]["commands_file"] = ""
+    sp = path.with_name(path.stem + "_replay.toml")
+    sp.write_text(ft.dumps(scen))
+    return _fly_replay(sp)
 
 
 def _dispersions(path):
