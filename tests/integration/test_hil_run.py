@@ -274,6 +274,8 @@ def test_nodes_stop_cleanly_on_sigterm_and_release_their_ports(tmp_path, which):
         if which == "proxy":
             assert s["plant_to_fsw"]["received"] == 20
             assert s["plant_to_fsw"]["sent"] == 20 + s["plant_to_fsw"]["duplicated"]
+            # the --json summary is the stats file plus the run's manifest (ground_sim/manifest.py)
+            assert s.pop("manifest")["command"] == "rlv hil proxy"
             assert json.loads((tmp_path / "proxy_stats.json").read_text()) == s
         else:
             assert s["ticks"] == 0 and s["handshake_sends"] >= 1
