@@ -257,7 +257,15 @@ def test_known_bad_lines_name_the_problem(argv, needle, files, stubbed):
     assert code == 2 and needle in err, (argv, code, err)
 
 
-def test_guidance_invalid_input_is_exit_2_with_its_reason(files):
+@pytest.fixture(scope="module")
+def warm_guidance():
+    """Compile (or load) the guidance kernels outside the per-line alarm (a cold cache takes ~40 s)."""
+    from gnc.guidance.problem import GuidanceProblem
+    from gnc.guidance.scvx import SCvxGuidance
+    SCvxGuidance(GuidanceProblem.from_files("SCVxTime1", nodes=10))
+
+
+def test_guidance_invalid_input_is_exit_2_with_its_reason(files, warm_guidance):
     """``rlv solve`` of a vehicle heavier than its wet mass: the core's ``invalid-input`` reason, exit 2."""
     code, out, err = run_main(["solve", "--scenario", str(files / "heavy_scenario.toml"), "--nodes", "10"])
     assert code == 2 and "invalid-input" in err and "wet mass" in err, err

@@ -129,6 +129,12 @@ def _alarm(signum, frame):
     raise Hang("loader took longer than 20 s")
 
 
+@pytest.fixture(scope="module", autouse=True)
+def warm_plant():
+    """Compile (or load) the plant kernels outside the per-file alarm (a cold cache takes tens of seconds)."""
+    _fly_replay(ROOT / "ground_sim/data/replay_default.toml")
+
+
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz_params")
