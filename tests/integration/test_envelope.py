@@ -88,3 +88,19 @@ def test_closed_loop_point(tmp_path):
         assert r["status"] != "landed" and (r["status"] != "safe" or r["safe_reason"])
     assert r["ignitions"] >= 1
     assert res.summary["cases"]["SCVxTime1"]["landed"] == sum(bool(x["landed"]) for x in res.rows)
+
+
+def test_rlv_solve_planner_lcvx(tmp_path, capsys):
+    """``rlv solve --planner lcvx``: the plan's summary, trajectory.csv in the 6-DoF layout (plus Gamma)."""
+    rc = main(["solve", "--planner", "lcvx", "--nodes", "15", "--json", "--out", str(tmp_path)])
+    summ = json.loads(capsys.readouterr().out)
+    assert rc == 0 and summ["planner"] == "lcvx" and summ["status"] == "converged"
+    assert summ["n_solves"] >= 3 and summ["tof_s"] > 0 and 2750.0 < summ["final_mass_kg"] < 14000.0
+    import csv
+    with (tmp_path / "trajectory.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 15 and float(rows[-1]["t"]) == pytest.approx(summ["tof_s"])
+    assert float(rows[0]["m"]) == 14000.0 and abs(float(rows[-1]["rx"])) < 1e-3
+    T = np.array([[float(r[c]) for c in ("Tx", "Ty", "Tz")] for r in rows])
+    assert np.all(np.linalg.norm(T, axis=1) <= np.array([float(r["Gamma"]) for r in rows]) + 1.0)
+    assert (tmp_path / "solution.json").is_file() and (tmp_path / "manifest.json").is_file()
