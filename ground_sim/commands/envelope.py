@@ -15,12 +15,15 @@ def register(sub) -> None:
     p.add_argument("--planner", choices=("scvx", "lcvx"), default="scvx", help="guidance planner (default scvx)")
     p.add_argument("--grid", type=Path, default=None, help="grid TOML (default ground_sim/data/envelope_default.toml)")
     p.add_argument("--nodes", type=int, default=None, help="number of nodes K (default: guidance.toml)")
+    p.add_argument("--guidance", type=Path, default=None,
+                   help="guidance settings TOML (default gnc/data/guidance.toml; e.g. algorithm = \"ptr\")")
     p.add_argument("--closed-loop", action="store_true", help="fly every point through the SIL instead")
     p.add_argument("--scenario-aoa", action="store_true",
                    help="the scenario's angle-of-attack limits instead of the flight software's (fsw.toml)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (0 = serial; default: cores)")
     p.add_argument("--scheduler", default=None, help="Dask scheduler: 'local' or tcp://host:port")
-    p.add_argument("--timeout", type=float, default=300.0, help="per-point timeout in seconds (default 300)")
+    p.add_argument("--timeout", type=float, default=None,
+                   help="per-point timeout in seconds (default 300; 1200 with --closed-loop)")
     p.add_argument("--resume", action="store_true", help="continue the envelope recorded in --out")
     p.add_argument("--out", type=Path, default=None, help="directory for the results (default out/envelope)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -40,7 +43,9 @@ def run(args) -> int:
         else:
             cases = list(DEFAULT_CASES)
     spec = EnvelopeSpec(grid=grid, cases=tuple(cases), planner=args.planner, nodes=args.nodes,
-                        fsw_aoa=not args.scenario_aoa, closed_loop=args.closed_loop, timeout_s=args.timeout,
+                        fsw_aoa=not args.scenario_aoa, closed_loop=args.closed_loop,
+                        timeout_s=args.timeout or (1200.0 if args.closed_loop else 300.0),
+                        guidance_file=str(args.guidance) if args.guidance else None,
                         grid_source=str(args.grid or "ground_sim/data/envelope_default.toml"))
     out = args.out or Path("out/envelope" + ("_closed_loop" if args.closed_loop else ""))
     res = run_envelope(spec, out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,

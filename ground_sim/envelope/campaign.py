@@ -44,14 +44,15 @@ class EnvelopeSpec:
     closed_loop: bool = False
     timeout_s: float = 300.0
     grid_source: str = ""
+    guidance_file: str | None = None      # guidance settings TOML (e.g. algorithm = "ptr"); None: shipped
 
     def __post_init__(self):
         from gnc.guidance.cases import get_case
         if self.planner not in ("scvx", "lcvx"):
             raise ConfigError(f"--planner: expected scvx or lcvx, got {self.planner!r}")
-        if self.closed_loop and self.planner != "scvx":
-            raise ConfigError("--planner: applies to guidance solves; --closed-loop flies the flight software's "
-                              "own guidance")
+        if self.closed_loop and (self.planner != "scvx" or self.guidance_file):
+            raise ConfigError("--planner / --guidance: apply to guidance solves; --closed-loop flies the flight "
+                              "software's own guidance")
         object.__setattr__(self, "cases", tuple(get_case(c).name for c in self.cases))
         if not self.cases:
             raise ConfigError("--case: at least one case")
@@ -73,7 +74,7 @@ class EnvelopeSpec:
             for pi, p in enumerate(pts):
                 out.append(EnvelopeInputs(
                     index=ci * len(pts) + pi, point_index=pi, case=case, point=tuple(p[d] for d in DIMENSIONS),
-                    planner=self.planner, nodes=self.nodes, fsw_aoa=self.fsw_aoa,
+                    planner=self.planner, nodes=self.nodes, fsw_aoa=self.fsw_aoa, guidance_file=self.guidance_file,
                     check=(g.check.position_m, g.check.velocity_m_s, g.check.mass_kg),
                     landing=(g.landing.lateral_error_m, g.landing.speed_m_s)))
         return out
@@ -81,7 +82,14 @@ class EnvelopeSpec:
     def identity(self) -> dict:
         """What a resume must match."""
         return {"format": FORMAT, "grid_digest": self.grid.digest(), "cases": list(self.cases),
-                "planner": self.planner, "nodes": self.nodes, "fsw_aoa": self.fsw_aoa, "closed_loop": self.closed_loop}
+                "planner": self.planner, "nodes": self.nodes, "fsw_aoa": self.fsw_aoa, "closed_loop": self.closed_loop,
+                "guidance_settings": self._settings_table()}
+
+    def _settings_table(self) -> dict:
+        """The guidance settings the points are solved with (a resume must use the same)."""
+        import dataclasses
+        from gnc import config
+        return dataclasses.asdict(config.load_guidance(self.guidance_file))
 
     def manifest(self) -> dict:
         """The envelope's ``manifest.json``: what it is (:meth:`identity`, the grid) and how it was made (the

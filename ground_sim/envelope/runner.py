@@ -38,6 +38,7 @@ class EnvelopeInputs:
     check: tuple = (5.0, 1.0, 5.0)         # position m, velocity m/s, mass kg
     landing: tuple = (10.0, 2.0)           # lateral error m, speed m/s (closed loop)
     budget_s: float = 120.0    # SCvx wall-clock budget (large: the iteration cap bounds a solve)
+    guidance_file: str | None = None   # guidance settings TOML (default gnc/data/guidance.toml)
     t_max_s: float = 200.0     # closed loop: simulated time limit
 
     def point_dict(self) -> dict:
@@ -64,16 +65,16 @@ def _scenario(inputs: EnvelopeInputs):
 _GUIDANCE: dict = {}
 
 
-def _guidance(case: str, nodes, scenario):
+def _guidance(case: str, nodes, scenario, guidance_file=None):
     """One SCvxGuidance per (case, K, AoA settings) and worker: the kernels load once, the solver structures
     are re-used (only x0 differs between points; the scenario's AoA limits are the same for all)."""
     from gnc import config
     from gnc.guidance.cases import get_case
     from gnc.guidance.problem import GuidanceProblem
     from gnc.guidance.scvx import SCvxGuidance
-    key = (case, nodes, scenario.q_max_pa, scenario.alpha_max_deg)
+    key = (case, nodes, scenario.q_max_pa, scenario.alpha_max_deg, guidance_file)
     if key not in _GUIDANCE:
-        settings = config.load_guidance()
+        settings = config.load_guidance(guidance_file)
         pr = GuidanceProblem(config.load_vehicle(), config.load_environment(), scenario, settings, get_case(case),
                              int(nodes or settings.nodes))
         _GUIDANCE[key] = SCvxGuidance(pr)
@@ -121,7 +122,7 @@ def solve_point(inputs: EnvelopeInputs) -> dict:
     x0 = _x0(sc)
     if inputs.planner == "lcvx":
         from gnc.guidance.lcvx import problem_from_guidance, solve_lcvx
-        g = _guidance(inputs.case, inputs.nodes, sc)
+        g = _guidance(inputs.case, inputs.nodes, sc, inputs.guidance_file)
         sol = solve_lcvx(problem_from_guidance(g.problem, x0, aoa=g.problem.settings.stc_enable))
         ok = sol.status == "converged"
         return {"status": sol.status, "converged": ok, "message": sol.message, "iterations": sol.n_solves,
@@ -130,14 +131,22 @@ def solve_point(inputs: EnvelopeInputs) -> dict:
                 **{f"defect_{k}": _num(v) for k, v in sol.defects.items()},
                 "passes_check": ok and _passes(sol.defects, inputs.check), "check_model": "point-mass"}
     from gnc.guidance.problem import constraint_violations
-    g = _guidance(inputs.case, inputs.nodes, sc)
+    g = _guidance(inputs.case, inputs.nodes, sc, inputs.guidance_file)
     t0 = time.perf_counter()
     res = g.solve(x0, q0_fixed=False, budget_s=inputs.budget_s)
     out = {"status": res.status, "converged": res.converged, "message": res.message, "iterations": res.iterations,
            "solve_time_s": time.perf_counter() - t0, "tof_s": _num(res.tof_s), "final_mass_kg": _num(res.final_mass_kg),
            "max_virtual_control": _num(res.max_virtual_control), "check_model": "6dof"}
     if res.X.size and np.all(np.isfinite(res.X)):
-        d = reintegration_defects(g.problem, res.X, res.U, res.sigma_s)
+        # the guidance result's own re-integration defects when it has them (per quantity, physical units),
+        # else re-integrated here
+        public = getattr(res, "reintegration_defects", None)
+        if public and all(k in public for k in ("position_m", "velocity_m_s", "mass_kg")):
+            d = {k: float(public[k]) for k in ("position_m", "velocity_m_s", "mass_kg")}
+            out["check_model"] = "6dof (GuidanceResult.reintegration_defects)"
+            out["reintegration_defect_rel"] = _num(getattr(res, "reintegration_defect", float("nan")))
+        else:
+            d = reintegration_defects(g.problem, res.X, res.U, res.sigma_s)
         out.update({f"defect_{k}": v for k, v in d.items()})
         out["passes_check"] = bool(res.converged and _passes(d, inputs.check))
         viol = constraint_violations(g.problem, res.X, res.U, res.Gamma)
