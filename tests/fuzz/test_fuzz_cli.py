@@ -62,6 +62,13 @@ def files(tmp_path_factory):
     return d
 
 
+@pytest.fixture(autouse=True)
+def in_scratch_dir(tmp_path_factory, monkeypatch):
+    """Every line runs in a scratch working directory: a random token taken as a relative ``--out`` (or a
+    command's default ``out/...``) lands there, never in the source tree."""
+    monkeypatch.chdir(tmp_path_factory.mktemp("cwd"))
+
+
 @pytest.fixture
 def stubbed():
     """The work of every command replaced by :func:`_reached` (module attributes: the commands import them
@@ -223,8 +230,10 @@ def check_policy(argv, code, err: str) -> None:
 @given(data=st.data())
 def test_random_command_lines_follow_the_error_policy(data, files, stubbed, tmp_path_factory):
     argv = data.draw(command_lines(files), label="argv")
+    before = set(os.listdir(ROOT))
     code, out, err = run_main(argv)
     check_policy(argv, code, err)
+    assert set(os.listdir(ROOT)) == before, f"{argv} wrote into the source tree"
 
 
 @pytest.mark.parametrize("argv, needle", [
@@ -274,7 +283,7 @@ def test_guidance_invalid_input_is_exit_2_with_its_reason(files, warm_guidance):
 def _rlv(*argv, timeout=120):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.run([sys.executable, "-m", "ground_sim.cli", *argv], capture_output=True, text=True,
-                          timeout=timeout, env=env, cwd=ROOT)
+                          timeout=timeout, env=env, cwd=os.getcwd())
 
 
 @pytest.mark.parametrize("argv, code", [
