@@ -69,14 +69,10 @@ class FakeGuidance:
 
 
 def sensor(t=0.0, h=20000.0, v=(-600.0, 0.0, 300.0), m=12000.0, valid=True):
-    from gnc.frames import quat_from_dcm_IB
-    vv = np.asarray(v, float)
-    xb = -vv / np.linalg.norm(vv)
-    yb = np.cross([0.0, 0.0, 1.0], xb)
-    yb /= np.linalg.norm(yb)
-    zb = np.cross(xb, yb)
-    q = quat_from_dcm_IB(np.column_stack([xb, yb, zb]))
-    return SensorData(t, m, (h, 0.0, -5000.0), tuple(vv), tuple(q), (0.0, 0.0, 0.0), valid)
+    """A sample of an engine-first vehicle (:func:`gnc.frames.engine_first_attitude`) at altitude ``h``."""
+    from gnc.frames import engine_first_attitude
+    q = engine_first_attitude(v)
+    return SensorData(t, m, (h, 0.0, -5000.0), tuple(float(x) for x in v), tuple(q), (0.0, 0.0, 0.0), valid)
 
 
 def fsw_params(**guidance):
