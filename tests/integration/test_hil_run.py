@@ -379,3 +379,22 @@ def test_full_flight_through_the_acceptance_fault_profile_lands_or_goes_safe(tmp
         return
     safe = [t for t in fsw["transitions"] if t["to"] == "safe"]
     assert safe and safe[0]["reason"] and fsw["safe_reason"] == m["safe_reason"] == safe[0]["reason"], (m, fsw)
+
+
+# ------------------------------------------------------------------------------------------------ port in use
+def test_fsw_node_with_its_port_taken_says_so_and_leaves_nothing_running(tmp_path):
+    """``rlv hil fsw --timeout 5`` on a taken port: one line naming the address, exit 2, no traceback, no
+    guidance worker started (the socket is bound before anything else), no hang."""
+    taken = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    taken.bind(("127.0.0.1", 0))
+    port = taken.getsockname()[1]
+    ready = tmp_path / "ready.json"
+    try:
+        r = _rlv(["hil", "fsw", "--timeout", "5", "--bind", f"127.0.0.1:{port}", "--ready-file", str(ready)],
+                 timeout=60)
+    finally:
+        taken.close()
+    assert r.returncode == 2, r.stderr[-2000:]
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and f"127.0.0.1:{port}" in lines[0] and "Traceback" not in r.stderr
+    assert not ready.exists()                                  # the node never came up, no worker pid to find
