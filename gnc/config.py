@@ -290,6 +290,7 @@ class Scenario:
     alpha_max_deg: float = 5.0
     q_max_pa: float = 4.0e4
     tof_guess_s: float = 60.0
+    final_thrust_axial: bool = False   # zero gimbal at the last node (Szmuk & Acikmese 2018)
 
     def validate(self):
         _require(self.initial.mass_kg is not None, "initial.mass_kg: required")
@@ -335,30 +336,25 @@ class Guidance:
     rho_reject: float = 0.0            # ratio test thresholds (actual / predicted reduction)
     rho_shrink: float = 0.25
     rho_grow: float = 0.7
-    # The paper algorithm's own scaling and stall rule, kept so that it reproduces the Table 1 runs of earlier
-    # versions bit for bit; the PTR algorithm derives all of these from the problem (gnc.guidance.scaling) and
-    # never calls a stall converged.  A paper stall counts as converged under tol_virtual_stall (scaled).
+    # The paper algorithm's own scaling and stall rule (it reproduces earlier Table 1 runs bit for bit); PTR
+    # derives all of these from the problem (gnc.guidance.scaling) and never calls a stall converged
     scale_length_m: float = 1.0e4
     scale_speed_m_s: float = 1.0e3
     scale_omega_rad_s: float = 0.5
     sigma_min_s: float = 5.0
     sigma_max_s: float = 300.0
     tol_virtual_stall: float = 1e-4
-    # SCP algorithm (gnc.guidance.scvx): "ptr" -- penalised trust region with a quadratic trust-region term
-    # (Reynolds, Malyuta et al. 2022), or "paper" -- the paper's Eqs. 19-21 penalised linear trust region with
-    # the ratio-tested hard radius (reproduces Table 1 as it ran before; the shipped default, see guidance.toml)
+    # SCP algorithm (gnc.guidance.scvx, .trust): "ptr" (quadratic trust region, Reynolds, Malyuta et al. 2022)
+    # or "paper" (Eqs. 19-21, the ratio-tested hard radius; the shipped default, see guidance.toml)
     algorithm: str = "paper"
-    # PTR: weight of the quadratic trust-region term w_tr sum_k |dx_k|^2 + |du_k|^2 + |d sigma|^2 (scaled), the
-    # start (cold / warm) of an adaptive weight, multiplied or divided by ptr_weight_factor by the fidelity test
-    # below; kept in [ptr_weight_min, ptr_weight_max]
+    # PTR: weight of w sum_k |dx_k|^2 + |du_k|^2 + |d sigma|^2 (scaled) at a cold / warm start, then adapted by
+    # ptr_weight_factor (gnc.guidance.trust.next_weight) within [ptr_weight_min, ptr_weight_max]
     ptr_weight: float = 1.0
     ptr_weight_warm: float = 1.0
     ptr_weight_min: float = 1e-3
     ptr_weight_max: float = 1e4
     ptr_weight_factor: float = 2.0
-    # fidelity of a PTR step: its candidate's re-integrated defect that the subproblem did not plan for, per
-    # unit of (scaled) step.  Above ptr_fidelity_max the linearisation did not hold over the step: rejected,
-    # weight up; under ptr_fidelity_relax it held well: weight down
+    # fidelity of a PTR step (unplanned re-integrated defect per unit step): rejected above max, relax under
     ptr_fidelity_max: float = 0.03
     ptr_fidelity_relax: float = 0.005
     solver_tol: float = 1e-6           # Clarabel gap/feasibility tolerances near convergence
@@ -367,10 +363,8 @@ class Guidance:
     solver_max_iter: int = 100
     solver_method: str = "qdldl"       # Clarabel direct_solve_method: "qdldl" | "faer"
     stc_enable: bool = True
-    # PTR: from this iteration of a cold solve on (from the first of a warm one), a node once triggered
-    # (Q > Q_max) keeps its AoA bound (gnc.guidance.problem.aoa_linearisation)
-    stc_latch_after: int = 3
-    stc_trigger_margin: float = 0.1    # ... and the bound is imposed from Q > (1 - margin) Q_max on
+    stc_latch_after: int = 3           # PTR: iteration from which a triggered node keeps its AoA bound (warm: 1)
+    stc_trigger_margin: float = 0.1    # PTR: triggered above (1 - margin) Q_max (problem.aoa_linearisation)
     stc_buffer_weight: float = 1.0e3   # penalty on the STC virtual buffer (keeps subproblems feasible)
     integration_substeps: int = 10     # RK4 steps per interval of the FOH discretisation
     # Lossless Time/Mass cases: Gamma enters no cost, so nothing keeps Gamma = |T| (Eq. 27 slack) -- a small
@@ -397,9 +391,8 @@ class Guidance:
         _require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
                  and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
                  "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")
-        _require(self.ptr_weight_factor >= 1.0, "ptr_weight_factor: must be >= 1")
-        _require(0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
-                 "ptr fidelity: need 0 < ptr_fidelity_relax <= ptr_fidelity_max")
+        _require(self.ptr_weight_factor >= 1.0 and 0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
+                 "ptr: need ptr_weight_factor >= 1 and 0 < ptr_fidelity_relax <= ptr_fidelity_max")
         _require(self.stc_latch_after >= 0 and 0 <= self.stc_trigger_margin < 1,
                  "stc_latch_after must be >= 0 and stc_trigger_margin in [0, 1)")
         _require(self.integration_substeps >= 1, "integration_substeps: must be >= 1")

@@ -11,12 +11,13 @@
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from gnc.guidance.socp import Layout, virtual_control
-from gnc.models.dynamics import I_M
+from gnc.models.dynamics import I_M, NU, NX
 
 # Clarabel outcomes whose iterate is still judged by the loop (a poor candidate is simply rejected)
 INACCURATE = ("InsufficientProgress", "MaxIterations")
@@ -52,6 +53,23 @@ class IterationRecord:
             setattr(self, name, float(getattr(self, name)))
         self.iteration, self.solver_iterations = int(self.iteration), int(self.solver_iterations)
         self.accepted, self.solver_status = bool(self.accepted), str(self.solver_status)
+
+
+class TrajectoryBuffer:
+    """Preallocated ``(X, U, Gamma)`` of one trajectory of the loop (the reference or the candidate)."""
+
+    def __init__(self, K: int, lossless: bool):
+        self.X = np.empty((K, NX))
+        self.U = np.empty((K, NU))
+        self.G = np.empty(K) if lossless else None
+
+    def load(self, X, U, sigma, Gamma):
+        """Copy a starting trajectory in; returns ``(X, U, sigma, Gamma)`` on this buffer's arrays."""
+        self.X[:] = X
+        self.U[:] = U
+        if Gamma is not None:
+            self.G[:] = Gamma
+        return self.X, self.U, sigma, (self.G if Gamma is not None else None)
 
 
 @dataclass
@@ -168,3 +186,41 @@ class Subproblem:
         inst.c[:] = self.c
         inst.set_ptr_weight(self.ptr_weight)
         return inst.solve(60.0, self.problem.settings.solver_tol if tol is None else tol)
+
+
+def make_result(problem, status, msg, traj, history, t_start, defect, per, algorithm) -> GuidanceResult:
+    """The :class:`GuidanceResult` of a solve: ``traj = (X, U, Gamma, sigma)`` (None: no plan), the history,
+    the timings summed over it and the plan's re-integrated defects."""
+    K = problem.K
+    if traj is None:
+        X, U, G, sigma = np.zeros((0, NX)), np.zeros((0, NU)), None, float("nan")
+        t = np.zeros(0)
+    else:
+        X, U, G, sigma = traj
+        t = np.linspace(0.0, sigma, K)
+    timing = {
+        "discretize": sum(h.t_discretize_s for h in history),
+        "assemble": sum(h.t_assemble_s for h in history),
+        "solve": sum(h.t_solve_s for h in history),
+        "clarabel": sum(h.t_clarabel_s for h in history),
+        "total": time.perf_counter() - t_start,
+    }
+    return GuidanceResult(status, msg, problem.case.name, K, t, X, U, G, float(sigma), len(history), history, timing,
+                          defect, per, algorithm)
+
+
+def snapshot(problem, inst, ws, dx, X, U, sigma, Gamma, x0, xf, q0_fixed, radius, ptr_weight, sig_bounds,
+             stc_coef, stc_b) -> Subproblem:
+    """A :class:`Subproblem` of the assembled ``inst`` and the discrete model in ``ws`` (scaled by ``dx``)."""
+    sc = problem.scaling
+    return Subproblem(
+        instance=inst, data=inst.data.copy(), b=inst.b.copy(), c=inst.c.copy(),
+        A_hat=ws.A * dx[None, None, :] / dx[None, :, None],
+        Bm_hat=ws.Bm * sc.u / dx[None, :, None], Bp_hat=ws.Bp * sc.u / dx[None, :, None],
+        S_hat=ws.S * sc.sigma / dx[None, :], z_hat=ws.z / dx[None, :],
+        X_bar=X / dx[None, :], U_bar=U / sc.u, Gamma_bar=None if Gamma is None else Gamma / sc.u,
+        sigma_bar=sigma / sc.sigma, x0=x0 / dx, xf=xf / dx, q0_fixed=q0_fixed, radius=radius,
+        stc_coef=stc_coef if stc_coef is not None else np.zeros((problem.K, 8)),
+        stc_b=stc_b if stc_b is not None else np.zeros(problem.K),
+        problem=problem, sigma_min_hat=sig_bounds[0] / sc.sigma, sigma_max_hat=sig_bounds[1] / sc.sigma,
+        ptr_weight=ptr_weight)

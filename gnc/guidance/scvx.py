@@ -7,25 +7,25 @@ solver (:mod:`.backend`), then judge the candidate on the nonlinear merit
     J(z) = cost(z) + w_nu |defects(z)|_2 + w_beta sum max(h_alpha(z), 0)
 
 against the subproblem's prediction ``L(z) = cost(z) + w_nu |nu|_2 + w_beta sum beta``.  Two algorithms
-(``Guidance.algorithm``):
+(``Guidance.algorithm``, trust-region rules in :mod:`.trust`):
 
-* ``"ptr"`` (default) -- the penalised trust region of Reynolds, Malyuta et al. (2022, SCPToolbox.jl's PTR):
-  the trust region is the quadratic penalty ``w_tr (|X - X_bar|^2 + |U - U_bar|^2 + (sigma - sigma_bar)^2)``
-  (scaled) in the subproblem's cost, so a step costs more the longer it is and the subproblem's optimum moves
-  smoothly to the stationary point.  The weight adapts on the ratio ``rho = (J_ref - J_new) / (J_ref - L_new)``
-  like a Levenberg-Marquardt damping: a candidate whose merit rose is rejected and the weight doubled, a poor
-  agreement doubles it, a good one halves it (``ptr_weight_*``).
-* ``"paper"`` -- the paper's Eqs. 19-21: the linear penalty ``w_Delta |Delta| + w_sigma Delta_sigma`` with a
-  hard radius ``Delta[k] <= R`` grown or shrunk by the same ratio test (rejected candidates discarded); the
-  weights of Table 1 as printed.  It reproduces the Table 1 runs of earlier versions.
+* ``"ptr"`` -- the penalised trust region of Reynolds, Malyuta et al. (2022, SCPToolbox.jl's PTR): the trust
+  region is the quadratic penalty ``w (|X - X_bar|^2 + |U - U_bar|^2 + (sigma - sigma_bar)^2)`` (scaled) in the
+  subproblem's cost; its weight adapts on the fidelity of each step and the alignment of consecutive steps.
+  Scales, sigma bounds and tolerances come from the problem (:mod:`.scaling`); the state-triggered AoA
+  constraint is the bound itself on a latched trigger set (:func:`.problem.aoa_linearisation`).
+* ``"paper"`` (shipped default) -- the paper's Eqs. 19-21: the linear penalty ``w_Delta |Delta| + w_sigma
+  Delta_sigma`` with a hard radius grown or shrunk by the ratio ``rho = (J_ref - J_new) / (J_ref - L_new)``
+  (rejected candidates discarded), its own fixed scaling and stall rule: it reproduces the Table 1 runs of
+  earlier versions bit for bit.
 
-Convergence means stationarity *and* feasibility (``tests/unit/gnc/guidance/test_convergence.py``): the last
-accepted step under ``tol_step`` (scaled, ``max_k |dx_k| + |du_k|``) and ``tol_sigma`` (relative), *and* the
-plan's worst re-integrated defect -- each interval's nonlinear flow under the FOH control from its first node
-against the next node, relative to the problem's own scales -- under ``tol_virtual``, with the state-triggered
-AoA constraint (Eq. 10) met to ``tol_virtual`` (relative to ``Q_max V``).  Nothing else is ever "converged":
-a stall ends as ``max-iterations``.  The other endings are the wall-clock budget (budget-exceeded; Clarabel's
-``time_limit`` is set from what is left), a failed subproblem (solver-failed) and ``invalid-input``.
+PTR's convergence means stationarity *and* feasibility: the last accepted step under ``tol_step`` (scaled,
+``max_k |dx_k| + |du_k|``, measured at the nominal weight) and ``tol_sigma`` (relative), *and* the plan's worst
+re-integrated defect -- each interval's nonlinear flow under the FOH control from its first node against the
+next node, relative to the problem's own scales -- under ``tol_virtual``, with no node above the Q trigger left
+unbounded.  A stall is never "converged" (``tests/integration/test_guidance_ptr.py``).  The other endings are
+``max-iterations``, ``budget-exceeded`` (Clarabel's ``time_limit`` is set from what is left), ``solver-failed``
+and ``invalid-input``.  Every result carries its worst re-integrated defect (``reintegration_defect``).
 
 Aero-aware guidance (Eq. 31): ``c_ax`` per node is evaluated on the reference and held fixed while the loop
 converges; it is then re-evaluated on the converged trajectory, and the loop goes on until it moves by less
@@ -40,35 +40,18 @@ import numpy as np
 from gnc.guidance.backend import SolverInstance
 from gnc.guidance.discretize import Workspace, discretize
 from gnc.guidance.problem import (GuidanceProblem, aoa_linearisation, objective, objective_model, stc_linearisation,
-                                  thrust_lower_bounds, trapezoid_weights, usage, usage_weight)
+                                  thrust_lower_bounds, usage)
 from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Subproblem, SubSolution,  # noqa: F401
-                                  clarabel_subsolution)
-from gnc.guidance.reference import cold_guess
+                                  TrajectoryBuffer, clarabel_subsolution, make_result, snapshot)
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
-from gnc.guidance.validation import guarded_solve
 from gnc.guidance.socp import write_dynamics, write_linearisations
-from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
+from gnc.guidance.trust import accept_ptr, alignment, next_radius, next_weight, stationary, write_cost
+from gnc.guidance.validation import guarded_solve
+from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
 # hard radius of the PTR subproblem: the Eq. 19 rows stay in the layout, inactive (the quadratic term rules)
 _PTR_RADIUS = 1.0e3
 
-
-
-class _Trajectory:
-    """Preallocated ``(X, U, Gamma)`` of one trajectory of the loop (the reference or the candidate)."""
-
-    def __init__(self, K: int, lossless: bool):
-        self.X = np.empty((K, NX))
-        self.U = np.empty((K, NU))
-        self.G = np.empty(K) if lossless else None
-
-    def load(self, X, U, sigma, Gamma):
-        """Copy a starting trajectory in; returns ``(X, U, sigma, Gamma)`` on this buffer's arrays."""
-        self.X[:] = X
-        self.U[:] = U
-        if Gamma is not None:
-            self.G[:] = Gamma
-        return self.X, self.U, sigma, (self.G if Gamma is not None else None)
 
 
 class SCvxGuidance:
@@ -106,7 +89,7 @@ class SCvxGuidance:
         self._h_pos = np.empty(K)
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
         self._sig_bounds = (0.0, np.inf)
-        self._traj = [_Trajectory(K, problem.case.lossless), _Trajectory(K, problem.case.lossless)]
+        self._traj = [TrajectoryBuffer(K, problem.case.lossless), TrajectoryBuffer(K, problem.case.lossless)]
         self.cax_function = None   # aero-aware guidance (Eq. 31): callable(X) -> c_ax per node
         # solver backend: None = our assembled Clarabel problem; else callable(Subproblem, tol, time_left_s)
         # -> SubSolution (the CVXPY baselines of bench/ plug in here and run the very same loop)
@@ -124,19 +107,11 @@ class SCvxGuidance:
         wall-clock budget starts -- never inside a flight-time guidance call."""
         pr = self.problem
         x0, q0_fixed = pr.initial_state()
-        X, U, sigma = cold_guess(x0, pr.final_state(), pr.K, pr.scenario.tof_guess_s, pr.env.g0_m_s2,
-                                 pr.vehicle.mass.dry_mass_kg, q0_fixed, pr.vehicle.engine.thrust_max_n,
-                                 pr.env.atmosphere != "none")
+        xf = pr.final_state()
+        X, U, sigma, Gamma = starting_reference(pr, x0, xf, q0_fixed, None)
         discretize(self._ws[1], X, U, sigma, self.cax, pr.params, 1)
         self._stc(X, self._stc_h_cand, candidate=True)
-        inst = self.instance(q0_fixed)
-        L = inst.layout
-        write_dynamics(inst.data, inst.b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, self._ws[1].A, self._ws[1].Bm,
-                       self._ws[1].Bp, self._ws[1].S, self._ws[1].z, self.dx, pr.scaling.u, pr.scaling.sigma)
-        pc = pr.consts
-        thrust_lower_bounds(X, pr.params, pc.t_min_hat, pc.t_vac_min_hat, pr.scaling.u, self._t_lo)
-        write_linearisations(inst.data, inst.b, X / self.dx, U / pr.scaling.u, L.qn_nodes, L.pQN, L.r_qn,
-                             L.pTay, L.r_tay, L.r_gam, self._t_lo)
+        self._assemble(self.instance(q0_fixed), self._ws[1], X, U, sigma, Gamma, x0, xf, 1.0)
 
     # ------------------------------------------------------------------ helpers
     def instance(self, q0_fixed: bool) -> SolverInstance:
@@ -186,7 +161,7 @@ class SCvxGuidance:
     def _stc_violation(self, h_stc) -> float:
         return float(np.max(h_stc)) if self.problem.settings.stc_enable else 0.0
 
-    def _physical(self, sub: SubSolution, out: _Trajectory):
+    def _physical(self, sub: SubSolution, out: TrajectoryBuffer):
         """Physical candidate ``(X, U, sigma, Gamma)`` of a sub-solution, written into ``out``'s arrays, with
         ``|nu|_2`` and ``sum beta``."""
         sc = self.problem.scaling
@@ -209,36 +184,6 @@ class SCvxGuidance:
         np.sqrt(np.add.reduce(np.multiply(dU, dU, out=dU), axis=1, out=nu), out=nu)
         return float(np.max(np.add(nx, nu, out=nx)))
 
-    def _next_radius(self, radius: float, rho: float, accepted: bool) -> float:
-        """Paper loop: hard trust radius after the ratio test: halve on rejection or poor agreement, double on
-        good."""
-        s = self.problem.settings
-        if not accepted or rho < s.rho_shrink:
-            return max(radius / 2.0, s.trust_radius_min)
-        if rho > s.rho_grow:
-            return min(radius * 2.0, s.trust_radius_max)
-        return radius
-
-    def _alignment(self) -> float:
-        """Cosine between this step and the last accepted one (0 when there is none)."""
-        a, b = self._dz, self._dz_prev
-        n = float(np.linalg.norm(a) * np.linalg.norm(b))
-        return float(a @ b) / n if n > 0.0 else 0.0
-
-    def _next_weight(self, w: float, fidelity: float, accepted: bool, align: float) -> float:
-        """PTR: weight of the quadratic trust-region term after a step (the inverse of a radius).
-
-        Stiffer after a rejected candidate (the linearisation did not hold) or a step that turns back on the
-        previous one (``align < 0``: the iterates jitter between near-equivalent subproblem optima); looser
-        after a step whose linearisation held well and that goes on in the previous step's direction (a march
-        towards an optimum far away, e.g. an ignition time sliding node by node); unchanged otherwise."""
-        s = self.problem.settings
-        if not accepted or align < 0.0:
-            return min(w * s.ptr_weight_factor, s.ptr_weight_max)
-        if fidelity < s.ptr_fidelity_relax and align > 0.5:
-            return max(w / s.ptr_weight_factor, s.ptr_weight_min)
-        return w
-
     def _update_cax(self, X) -> bool:
         """Re-evaluate Eq. 31 on ``X``; True if any node's c_ax moved by more than ``tol_cax``."""
         new = self.cax_function(X)
@@ -255,7 +200,7 @@ class SCvxGuidance:
         sc = pr.scaling
         ptr = self.algorithm == "ptr"
         dx, du, ds = self.dx, sc.u, sc.sigma
-        data, b, c = inst.data, inst.b, inst.c
+        data, b = inst.data, inst.b
         Xh = np.divide(X, dx, out=self._Xh)
         Uh = np.divide(U, du, out=self._Uh)
         write_dynamics(data, b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, ws.A, ws.Bm, ws.Bp, ws.S, ws.z, dx, du, ds)
@@ -286,46 +231,19 @@ class SCvxGuidance:
                 b[L.r_slew + 1] = lim
             else:
                 b[L.r_slew] = lim
-        # cost vector: Eqs. 21-26 + J_w
-        w = pr.weights
-        c[:] = 0.0
-        cost = pr.case.cost
-        if cost == "Time":
-            c[L.isig] = 1.0
-        if cost in ("Mass", "Hybrid"):
-            c[L.iX[-1, I_M]] -= pr.settings.w_m if cost == "Hybrid" else 1.0
-        w_u = usage_weight(pr)
-        if w_u:     # sigma * usage to first order about the reference (see problem.objective_model)
-            c[L.c_thrust_cols] += w_u * (sigma / ds) * trapezoid_weights(pr.K)
-            c[L.isig] += w_u * usage(pr, U, Gamma)
-        c[L.is_nu] = w.w_nu
-        if L.st.stc:
-            c[L.ibeta] = pr.settings.stc_buffer_weight
-        if ptr:     # w_tr |z - z_bar|^2 = w_tr z'z - 2 w_tr z_bar'z + const  (P = 2 w_tr I, backend)
-            inst.set_ptr_weight(radius)
-            c[L.iX] -= 2.0 * radius * Xh
-            c[L.iU] -= 2.0 * radius * Uh
-            c[L.isig] -= 2.0 * radius * sigma / ds
-        else:
-            c[L.is_D] = w.w_delta
-            c[L.idsig] = w.w_delta_sigma
+        write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr)
 
     # ------------------------------------------------------------------ main loop
     @guarded_solve      # every input validated first; never raises on input (gnc/guidance/validation.py)
     def solve(self, x0: np.ndarray, q0_fixed: bool = False, reference=None, budget_s: float | None = None,
               xf: np.ndarray | None = None) -> GuidanceResult:
-        """Run the loop from ``x0`` (cold guess, or ``reference = (X, U, sigma)``) to ``xf``.
+        """Run the loop from ``x0`` (physical, 14) to ``xf`` (default the scenario's).
 
         Parameters
         ----------
-        x0 : (14,) current state (physical); its attitude is imposed only with ``q0_fixed``.
-        q0_fixed : bool
-            Initial attitude (and roll rate) fixed (re-plans) or free (first plan, paper).
-        reference : tuple, optional
-            Warm start ``(X (K,14), U (K,3), sigma)``.
-        budget_s : float, optional
-            Wall-clock budget (default ``time_budget_s`` of the settings).
-        xf : (14,) target state, optional (default: the scenario's).
+        x0, q0_fixed : current state, and whether its attitude and roll rate are imposed (re-plans)
+        reference : ``(X (K,14), U (K,3), sigma)`` warm start (:func:`gnc.guidance.reference.warm_start`), optional
+        budget_s, xf : wall-clock budget (default ``time_budget_s``) and target state, optional
 
         Returns
         -------
@@ -425,17 +343,9 @@ class SCvxGuidance:
             step = self._step(Xc, Uc, X, U)
             dsig = abs(sig_c - sigma) / max(sigma, 1e-9)
             if ptr:
-                # the trust region is there to keep the linear model valid: judge the step by its own
-                # linearisation error, the candidate's re-integrated defect per unit of step (not by the merit,
-                # whose defect term turns over with every step, see _next_weight)
-                # (the part of the defect the subproblem did not plan for: its own virtual control bounds the rest)
-                # (a candidate already feasible to tol_virtual is accepted whatever its tiny step)
-                unplanned = max(dmax - nu_norm, 0.0)
-                fidelity = unplanned / max(step, 1e-12)
-                accepted = bool(np.isfinite(dmax) and (fidelity <= s.ptr_fidelity_max or unplanned < s.tol_virtual))
+                accepted, fidelity = accept_ptr(s, dmax, nu_norm, step)
             else:
-                fidelity = rho
-                accepted = bool(rho >= s.rho_reject)
+                fidelity, accepted = rho, bool(rho >= s.rho_reject)
             history.append(IterationRecord(it, cost_c, J_c, L_c, rho, accepted, nu_norm, dmax, step, radius,
                                            sig_c, sstat, sub.iterations, t_disc + t_disc_c, t_asm, t_sol,
                                            sub.solve_time_s, self._stc_violation(self._stc_h_cand)))
@@ -443,19 +353,19 @@ class SCvxGuidance:
             w_used = radius
             if ptr:
                 self._dz[-1] = (sig_c - sigma) / pr.scaling.sigma
-                align = self._alignment() if accepted else 0.0
-                radius = self._next_weight(radius, fidelity, accepted, align)
+                radius = next_weight(s, radius, fidelity, accepted,
+                                     alignment(self._dz, self._dz_prev) if accepted else 0.0)
                 if accepted:
                     self._dz_prev[:] = self._dz
             else:
-                radius = self._next_radius(radius, rho, accepted)
+                radius = next_radius(s, radius, rho, accepted)
             if accepted:
                 X, U, sigma, Gamma, J_ref, d_ref = Xc, Uc, sig_c, Gc, J_c, dmax
                 ws_ref, ws_cand = ws_cand, ws_ref
                 ref, spare = spare, ref
                 self._stc_h, self._stc_h_cand = self._stc_h_cand, self._stc_h
             # (a candidate that triggers nodes its subproblem did not bound is not a solution of Eq. 10 yet)
-            still = accepted and self._stationary(step, dsig, w_used) and (
+            still = accepted and stationary(s, ptr, step, dsig, w_used) and (
                 paper or not L.st.stc or bool(np.all(self._trig_cand <= self._active)))
             # paper loop only: accepted steps that no longer move while the defects stall under
             # tol_virtual_stall (its Table 1 behaviour); PTR never calls a stall converged
@@ -491,26 +401,13 @@ class SCvxGuidance:
         return self._result(status, msg, (X.copy(), U.copy(), None if Gamma is None else Gamma.copy(), sigma),
                             history, t_start, ws_ref)
 
-    def _stationary(self, step: float, dsig: float, weight: float) -> bool:
-        """The step test of convergence.  Paper: a small step only counts while the hard radius is not what
-        keeps it small.  PTR: the step of a quadratic trust region shrinks as its weight grows, so the step is
-        measured at the nominal weight (``step * w / ptr_weight``) -- a stiff weight cannot fake stationarity."""
-        s = self.problem.settings
-        if self.algorithm == "ptr":
-            step = step * max(1.0, weight / s.ptr_weight)
-            dsig = dsig * max(1.0, weight / s.ptr_weight)
-            return step < s.tol_step and dsig < s.tol_sigma
-        return step < s.tol_step and dsig < s.tol_sigma and step < 0.5 * weight
-
     # ------------------------------------------------------------------ one subproblem, exposed
     def first_subproblem(self, x0, q0_fixed: bool = False, reference=None, radius: float | None = None,
                          xf=None) -> Subproblem:
         """Linearise about the cold guess (or ``reference``), assemble, and return a snapshot of the SOCP.
 
-        The snapshot carries both the assembled Clarabel data and the scaled discrete model it came from, so
-        an independent formulation (tests, the CVXPY baselines in ``bench/``) can be built from the same
-        matrices and compared with :meth:`Subproblem.solve_clarabel`.  ``radius``: the hard radius (paper) or
-        the quadratic trust-region weight (ptr); default the settings' cold value.
+        It carries the assembled Clarabel data and the scaled discrete model (for independent formulations:
+        tests, bench/); ``radius``: the hard radius (paper) or the PTR weight, default the settings' cold one.
         """
         pr = self.problem
         s = pr.settings
@@ -533,39 +430,12 @@ class SCvxGuidance:
 
     def _snapshot(self, inst, ws, X, U, sigma, Gamma, x0, xf, radius, q0_fixed) -> Subproblem:
         """Copy of the assembled subproblem and of the scaled discrete model it was built from."""
-        pr = self.problem
-        sc = pr.scaling
         ptr = self.algorithm == "ptr"
-        return Subproblem(
-            instance=inst, data=inst.data.copy(), b=inst.b.copy(), c=inst.c.copy(),
-            A_hat=ws.A * self.dx[None, None, :] / self.dx[None, :, None],
-            Bm_hat=ws.Bm * sc.u / self.dx[None, :, None], Bp_hat=ws.Bp * sc.u / self.dx[None, :, None],
-            S_hat=ws.S * sc.sigma / self.dx[None, :], z_hat=ws.z / self.dx[None, :],
-            X_bar=X / self.dx[None, :], U_bar=U / sc.u, Gamma_bar=None if Gamma is None else Gamma / sc.u,
-            sigma_bar=sigma / sc.sigma, x0=x0 / self.dx, xf=xf / self.dx, q0_fixed=q0_fixed,
-            radius=_PTR_RADIUS if ptr else radius,
-            stc_coef=self._stc_coef.copy() if inst.layout.st.stc else np.zeros((pr.K, 8)),
-            stc_b=self._stc_b.copy() if inst.layout.st.stc else np.zeros(pr.K),
-            problem=pr, sigma_min_hat=self._sig_bounds[0] / sc.sigma, sigma_max_hat=self._sig_bounds[1] / sc.sigma,
-            ptr_weight=radius if ptr else 0.0)
+        st = inst.layout.st.stc
+        return snapshot(self.problem, inst, ws, self.dx, X, U, sigma, Gamma, x0, xf, q0_fixed,
+                        _PTR_RADIUS if ptr else radius, radius if ptr else 0.0, self._sig_bounds,
+                        self._stc_coef.copy() if st else None, self._stc_b.copy() if st else None)
 
     def _result(self, status, msg, traj, history, t_start, ws=None) -> GuidanceResult:
-        pr = self.problem
-        K = pr.K
-        if traj is None:
-            X, U, G, sigma = np.zeros((0, NX)), np.zeros((0, NU)), None, float("nan")
-            t = np.zeros(0)
-            defect, per = float("nan"), {}
-        else:
-            X, U, G, sigma = traj
-            t = np.linspace(0.0, sigma, K)
-            defect, per = reintegration_defects(ws, X, self.dx)
-        timing = {
-            "discretize": sum(h.t_discretize_s for h in history),
-            "assemble": sum(h.t_assemble_s for h in history),
-            "solve": sum(h.t_solve_s for h in history),
-            "clarabel": sum(h.t_clarabel_s for h in history),
-            "total": time.perf_counter() - t_start,
-        }
-        return GuidanceResult(status, msg, pr.case.name, K, t, X, U, G, float(sigma), len(history), history, timing,
-                              defect, per, self.algorithm)
+        defect, per = (float("nan"), {}) if traj is None else reintegration_defects(ws, traj[0], self.dx)
+        return make_result(self.problem, status, msg, traj, history, t_start, defect, per, self.algorithm)

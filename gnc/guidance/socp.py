@@ -14,7 +14,8 @@ Variables (all scaled, see :mod:`gnc.guidance.scaling`)::
 
 Constraint rows, with the paper's equation numbers:
 
-* zero cone: initial and final boundary conditions (Table 2), linearised quaternion norm (Eq. 16);
+* zero cone: initial and final boundary conditions (Table 2; optionally no lateral thrust at the last node),
+  linearised quaternion norm (Eq. 16);
 * nonnegative: dry mass (Eq. 5), thrust lower bound by Taylor (Eq. 18) or ``T_min <= Gamma <= T_max`` and
   ``cos(delta) Gamma <= T_x`` (Eqs. 28-29), linearised state-triggered AoA constraint with a buffer
   ``beta >= 0`` (Eq. 17), trust-region sums and radius (Eq. 19), sigma trust region and bounds (Eq. 19),
@@ -48,6 +49,7 @@ class Structure:
     q0_fixed: bool
     slew: bool
     stc: bool
+    final_axial: bool = False     # thrust along x_B at the last node (scenario.final_thrust_axial)
 
 
 class _Rows:
@@ -209,6 +211,9 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
     r_final = int(R.block(ZERO, len(final_states))[0])
     R.add(r_final + np.arange(len(final_states)), iX[K - 1, final_states], 1.0)
     qn_nodes = np.arange(0 if not st.q0_fixed else 1, K - 1)
+    if st.final_axial:                                                # no lateral thrust at touchdown
+        r_fax = int(R.block(ZERO, 2)[0])
+        R.add([r_fax, r_fax + 1], [iU[K - 1, 1], iU[K - 1, 2]], 1.0)
     r_qn = R.block(ZERO, 1, len(qn_nodes))
     cQN = R.add(r_qn[:, None], iX[qn_nodes][:, I_Q:I_Q + 4])
     # ---------------------------------------------------------------- nonnegative orthant (A x <= b)

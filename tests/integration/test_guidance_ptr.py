@@ -13,6 +13,7 @@ from gnc.guidance.scvx import SCvxGuidance
 
 ND = config.data_path("problems/szmuk2018")
 T_MIN_TIME_EMBERSARC = 3.7711     # EmbersArc SuccessiveConvexificationFreeFinalTime, K = 50
+M_F_MIN_FUEL_EMBERSARC = 1.8643
 
 
 def nondim(case="SCVxTime1", K=50, **settings):
@@ -54,9 +55,10 @@ def test_min_time_converges_from_a_cold_start(min_time):
     assert r.converged, r.message
     assert r.algorithm == "ptr" and r.iterations <= 60
     assert r.reintegration_defect < pr.settings.tol_virtual
-    # our formulation leaves the final gimbal free (EmbersArc: zero lateral thrust at touchdown), hence a
-    # slightly shorter optimum; measured 3.6762
-    assert abs(r.tof_s / T_MIN_TIME_EMBERSARC - 1.0) < 0.03
+    # EmbersArc stops where its trust-region weight, raised 1.5x per iteration, freezes the step; the converged
+    # plan here (stationary, defects 2e-9) is 1.7 % faster: measured 3.7081
+    assert 0.97 < r.tof_s / T_MIN_TIME_EMBERSARC <= 1.0
+    assert np.all(np.abs(r.U[-1, 1:]) < 1e-6 * pr.vehicle.engine.thrust_max_n)   # scenario.final_thrust_axial
     viol = constraint_violations(pr, r.X, r.U)
     assert max(viol["thrust_max"], viol["thrust_min"]) < 1e-6 and viol["gimbal"] < 1e-6 and viol["tilt"] < 1e-6
     assert viol["glide_slope"] < 1e-6 and viol["omega"] < 1e-6
@@ -92,3 +94,12 @@ def test_warm_restart_from_the_converged_plan_does_not_move(min_time):
     again = SCvxGuidance(pr).solve(x0, q0_fixed, reference=(r.X, r.U, r.sigma_s))
     assert again.converged and again.iterations <= 5
     assert abs(again.tof_s - r.tof_s) < 1e-3 * r.tof_s
+
+
+def test_min_fuel_reaches_the_published_final_mass():
+    pr = nondim("LosslessMass1")
+    x0, q0_fixed = pr.initial_state()
+    r = SCvxGuidance(pr).solve(x0, q0_fixed)
+    assert r.converged, r.message
+    assert abs(r.final_mass_kg / M_F_MIN_FUEL_EMBERSARC - 1.0) < 0.005
+    assert r.reintegration_defect < pr.settings.tol_virtual

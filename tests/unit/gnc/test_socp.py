@@ -81,3 +81,22 @@ def test_stc_linearisation_matches_finite_differences_of_eq10():
     # the row reproduces h at the reference: coef . x_hat - b = h
     assert coef[0] @ (x[cols] / dx[cols]) - b[0] == pytest.approx(h[0], rel=1e-9)
     assert np.all(coef[2] == 0.0) and b[2] == 0.0 and h[2] == 0.0
+
+
+def test_final_axial_thrust_rows_pin_the_lateral_thrust_of_the_last_node():
+    import dataclasses
+    from gnc.guidance.socp import ZERO, build_layout
+    pr = GuidanceProblem.from_files("SCVxTime1", nodes=5)
+    base = pr.structure(False)
+    L0 = build_layout(base, pr.consts)
+    L1 = build_layout(dataclasses.replace(base, final_axial=True), pr.consts)
+    assert L1.m == L0.m + 2 and L1.n == L0.n
+    zero_rows = sum(d for kind, d in L1.cones if kind == ZERO)
+    assert zero_rows == sum(d for kind, d in L0.cones if kind == ZERO) + 2
+    A = np.zeros((L1.m, L1.n))
+    for j in range(L1.n):
+        for p in range(L1.indptr[j], L1.indptr[j + 1]):
+            A[L1.indices[p], j] = L1.data0[p]
+    for col in (L1.iU[-1, 1], L1.iU[-1, 2]):
+        rows = np.nonzero(A[:, col])[0]
+        assert any(np.count_nonzero(A[r]) == 1 and A[r, col] == 1.0 for r in rows)

@@ -1,0 +1,103 @@
+"""Trust-region rules of the SCP loop (:mod:`gnc.guidance.scvx`), one function per decision, and the cost
+vector of the subproblem (Eqs. 19-26) for either algorithm.
+
+* Paper (Eqs. 19-21): the hard radius ``Delta[k] <= R`` after the ratio test (:func:`next_radius`), the
+  linear penalties ``w_Delta |Delta| + w_sigma Delta_sigma`` in the cost.
+* PTR: the weight ``w`` of the quadratic term ``w (|X - X_bar|^2 + |U - U_bar|^2 + (sigma - sigma_bar)^2)``
+  (:func:`next_weight`), judged on the step's *fidelity* -- its candidate's re-integrated defect that the
+  subproblem did not plan for, per unit of step -- and on the alignment of consecutive steps.
+* :func:`stationary` -- the step half of the convergence test.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gnc.guidance.problem import trapezoid_weights, usage, usage_weight
+from gnc.models.dynamics import I_M
+
+
+def next_radius(s, radius: float, rho: float, accepted: bool) -> float:
+    """Paper loop: the hard radius after the ratio test -- halved on rejection or poor agreement
+    (``rho < rho_shrink``), doubled on good agreement (``rho > rho_grow``)."""
+    if not accepted or rho < s.rho_shrink:
+        return max(radius / 2.0, s.trust_radius_min)
+    if rho > s.rho_grow:
+        return min(radius * 2.0, s.trust_radius_max)
+    return radius
+
+
+def alignment(dz: np.ndarray, dz_prev: np.ndarray) -> float:
+    """Cosine between a step and the last accepted one (0 when there is none)."""
+    n = float(np.linalg.norm(dz) * np.linalg.norm(dz_prev))
+    return float(dz @ dz_prev) / n if n > 0.0 else 0.0
+
+
+def accept_ptr(s, dmax: float, nu_norm: float, step: float) -> tuple[bool, float]:
+    """PTR acceptance: ``(accepted, fidelity)``.  The trust region is there to keep the linear model valid, so
+    a step is judged by its own linearisation error -- the candidate's worst re-integrated defect less what the
+    subproblem planned (its virtual control), per unit of step -- not by the merit, whose defect term turns
+    over with every step.  A candidate already feasible to ``tol_virtual`` is accepted whatever its step."""
+    unplanned = max(dmax - nu_norm, 0.0)
+    fidelity = unplanned / max(step, 1e-12)
+    ok = bool(np.isfinite(dmax) and (fidelity <= s.ptr_fidelity_max or unplanned < s.tol_virtual))
+    return ok, fidelity
+
+
+def next_weight(s, w: float, fidelity: float, accepted: bool, align: float) -> float:
+    """PTR: the weight of the quadratic term after a step (the inverse of a radius).
+
+    Stiffer after a rejected candidate (the linearisation did not hold) or a step that turns back on the
+    previous one (``align < 0``: the iterates jitter between near-equivalent subproblem optima); looser after a
+    step whose linearisation held well and that goes on in the previous step's direction (a march towards an
+    optimum far away, e.g. an ignition time sliding node by node); unchanged otherwise.
+    """
+    if not accepted or align < 0.0:
+        return min(w * s.ptr_weight_factor, s.ptr_weight_max)
+    if fidelity < s.ptr_fidelity_relax and align > 0.5:
+        return max(w / s.ptr_weight_factor, s.ptr_weight_min)
+    return w
+
+
+def stationary(s, ptr: bool, step: float, dsig: float, weight: float) -> bool:
+    """The step test of convergence.  Paper: a small step only counts while the hard radius is not what keeps
+    it small.  PTR: the step of a quadratic trust region shrinks as its weight grows, so it is measured at the
+    nominal weight (``step * w / ptr_weight``): a stiff weight cannot fake stationarity."""
+    if ptr:
+        f = max(1.0, weight / s.ptr_weight)
+        return step * f < s.tol_step and dsig * f < s.tol_sigma
+    return step < s.tol_step and dsig < s.tol_sigma and step < 0.5 * weight
+
+
+def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
+    """The cost vector ``c`` of the subproblem (Eqs. 21-26 + the penalties), and ``P`` for PTR.
+
+    The case cost, the sigma * usage term to first order about the reference (see
+    :func:`gnc.guidance.problem.objective_model`), ``w_nu s_nu`` and the STC buffer price; then the paper's
+    ``w_Delta s_Delta + w_sigma Delta_sigma`` or PTR's ``w |z - z_bar|^2 = w z'z - 2 w z_bar'z + const``
+    (``P = 2 w I`` in :class:`gnc.guidance.backend.SolverInstance`, ``radius`` = w).
+    """
+    L = inst.layout
+    c = inst.c
+    ds = pr.scaling.sigma
+    w = pr.weights
+    c[:] = 0.0
+    cost = pr.case.cost
+    if cost == "Time":
+        c[L.isig] = 1.0
+    if cost in ("Mass", "Hybrid"):
+        c[L.iX[-1, I_M]] -= pr.settings.w_m if cost == "Hybrid" else 1.0
+    w_u = usage_weight(pr)
+    if w_u:
+        c[L.c_thrust_cols] += w_u * (sigma / ds) * trapezoid_weights(pr.K)
+        c[L.isig] += w_u * usage(pr, U, Gamma)
+    c[L.is_nu] = w.w_nu
+    if L.st.stc:
+        c[L.ibeta] = pr.settings.stc_buffer_weight
+    if ptr:
+        inst.set_ptr_weight(radius)
+        c[L.iX] -= 2.0 * radius * Xh
+        c[L.iU] -= 2.0 * radius * Uh
+        c[L.isig] -= 2.0 * radius * sigma / ds
+    else:
+        c[L.is_D] = w.w_delta
+        c[L.idsig] = w.w_delta_sigma
