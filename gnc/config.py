@@ -22,8 +22,12 @@ __all__ = [
     "ConfigError", "build", "read_toml", "data_path", "load_table", "require", "defaults_disagreeing",
     "MassProps", "Engine", "Geometry", "Aero", "Limits", "Vehicle",
     "Environment", "BoundaryState", "Scenario", "Weights", "Guidance",
-    "load_vehicle", "load_environment", "load_scenario", "load_guidance",
+    "load_vehicle", "load_environment", "load_scenario", "load_guidance", "MAX_NODES",
 ]
+
+
+#: most nodes a guidance problem may have (the paper flies K = 30; the SOCP grows as K^2 in memory)
+MAX_NODES = 500
 
 
 class ConfigError(ValueError):
@@ -143,7 +147,17 @@ def load_table(cls, path, section: str, extra_ok=()):
 
 def require(cond: bool, msg: str) -> None:
     """Raise :class:`ConfigError` with ``msg`` (``"field: what is wrong"``) unless ``cond``: the one check
-    helper of every ``validate`` in the project."""
+    helper of every ``validate`` in the project.
+
+    Parameters
+    ----------
+    cond : the condition that must hold
+    msg : the error message, starting with the field's name
+
+    Raises
+    ------
+    ConfigError
+    """
     if not cond:
         raise ConfigError(msg)
 
@@ -375,7 +389,7 @@ class Guidance:
     throttle_floor: bool = False
 
     def validate(self):
-        _require(self.nodes >= 3, f"nodes: K must be >= 3 (got {self.nodes})")
+        _require(3 <= self.nodes <= MAX_NODES, f"nodes: K must be >= 3 and <= {MAX_NODES} (got {self.nodes})")
         _require(self.max_iterations >= 1, "max_iterations: must be >= 1")
         _require(self.time_budget_s > 0, "time_budget_s: must be > 0")
         _require(self.tol_virtual > 0 and self.tol_step > 0 and self.tol_sigma > 0, "tolerances must be > 0")
@@ -425,7 +439,18 @@ def load_guidance(path: str | Path | None = None) -> Guidance:
 def defaults_disagreeing(cls, table: Mapping[str, Any], where: str = "") -> list[str]:
     """Where the dataclass ``cls`` (nested dataclasses included) and a TOML table give a parameter two values:
     ``"path: default D, file F"`` for every field with a default that differs from the table's value, and
-    ``"path: required but absent"`` for a required field the table lacks.  Empty: one source of truth."""
+    ``"path: required but absent"`` for a required field the table lacks.  Empty: one source of truth.
+
+    Parameters
+    ----------
+    cls : a (frozen) dataclass of parameters
+    table : the TOML table it is read from
+    where : dotted prefix of the reported paths
+
+    Returns
+    -------
+    list of str, one line per disagreement
+    """
     out = []
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
