@@ -23,8 +23,8 @@ def register(sub, common) -> None:
                    help="UDP address the FSW node sends telemetry to (its --ground) HOST:PORT")
     p.add_argument("--fsw", default=f"{LOOPBACK}:{DEFAULT_PORTS['fsw']}",
                    help="FSW node HOST:PORT (where commands go)")
-    p.add_argument("--http", default=GROUND_HTTP, help=f"address of the live page HOST:PORT (default {GROUND_HTTP}; "
-                                                       "port 0: any free port)")
+    p.add_argument("--http", default=GROUND_HTTP,
+                   help=f"address of the live page HOST:PORT (default {GROUND_HTTP}; port 0: any)")
     p.add_argument("--timeout", type=positive_float, default=None, help="wall s, whole run (default: until Ctrl-C)")
     p.add_argument("--idle-timeout", type=positive_float, default=None,
                    help="wall s without telemetry (after the first packet) that ends the run")
