@@ -71,6 +71,7 @@ def stubbed():
     import ground_sim.hil.plant_node as plant_node
     import ground_sim.hil.proxy as proxy
     import ground_sim.hil.run as hil_run
+    import ground_sim.envelope.campaign as envelope
     import ground_sim.montecarlo.campaign as campaign
     import ground_sim.replay as replay
     import ground_sim.sil as sil
@@ -79,6 +80,7 @@ def stubbed():
     mp.setattr(sil, "run_sil", _reached)
     mp.setattr(replay, "build_plant", _reached)
     mp.setattr(campaign, "make_executor", _reached)
+    mp.setattr(envelope, "make_executor", _reached)
     mp.setattr(fsw_node, "run_fsw_node", _reached)
     mp.setattr(plant_node, "run_plant_node", _reached)
     mp.setattr(proxy, "run_proxy", _reached)
@@ -87,7 +89,8 @@ def stubbed():
     mp.undo()
 
 
-NUMBERS = ["1", "0", "-1", "3", "30", "nan", "inf", "-inf", "1e308", "1e400", "abc", "", "0x10", "2.5", "-0"]
+NUMBERS = ["1", "0", "-1", "3", "30", "nan", "inf", "-inf", "1e308", "1e400", "abc", "", "0x10", "2.5", "-0",
+           "100000000", "1000000000"]
 
 
 def _paths(d: Path, shipped: str) -> list[str]:
@@ -124,6 +127,10 @@ OPTIONS = {
                       "--run-function": ["open_loop", "closed_loop", "os:system", "nope", "a:b"],
                       "--scheduler": ["local", "bogus", "tcp://127.0.0.1:1"], "--json": "flag", "--no-plots": "flag",
                       "--trust-manifest": "flag"},
+    ("envelope",): {"--case": "case", "--planner": ["scvx", "lcvx", "x"],
+                    "--grid": "file:ground_sim/data/envelope_default.toml",
+                    "--nodes": "num", "--closed-loop": "flag", "--workers": "num", "--timeout": "num",
+                    "--scheduler": ["local", "bogus"], "--resume": "flag", "--out": "out", "--json": "flag"},
     ("hil", "fsw"): {"--case": "case", "--bind": ["127.0.0.1:0", "0.0.0.0:47101", "x", "127.0.0.1:99999", ":1"],
                      "--plant": ["127.0.0.1:47100", "10.0.0.1:5"], "--rate": "num", "--timeout": "num",
                      "--scenario": "file:gnc/data/scenario_table2.toml", "--guidance": ["process", "thread", "x"],
@@ -177,6 +184,8 @@ def command_lines(draw, d: Path):
                                       ["--seed", "-3"], ["--out", str(d / "foreign")]]))
     if draw(st.integers(0, 9)) == 0:
         argv.insert(draw(st.integers(0, len(argv))), draw(st.text(max_size=6)))
+    if cmd == ("envelope",) and "--out" not in argv:    # its default folder is ./out/envelope: keep tests out
+        argv += ["--out", str(d / "envelope_out")]
     return argv
 
 
@@ -220,6 +229,9 @@ def test_random_command_lines_follow_the_error_policy(data, files, stubbed, tmp_
 
 @pytest.mark.parametrize("argv, needle", [
     (["solve", "--nodes", "0"], "--nodes"),
+    (["solve", "--nodes", "100000000"], "K must be"),                      # resource limits, up front
+    (["montecarlo", "--runs", "1000000000", "--workers", "0"], "runs"),
+    (["montecarlo", "--runs", "3", "--workers", "100000"], "--workers"),
     (["solve", "--budget", "nan"], "--budget"),
     (["solve", "--case", "Nope"], "Nope"),
     (["solve", "--scenario", "{d}/bad_utf8.toml"], "bad_utf8.toml: not UTF-8"),
@@ -245,7 +257,15 @@ def test_known_bad_lines_name_the_problem(argv, needle, files, stubbed):
     assert code == 2 and needle in err, (argv, code, err)
 
 
-def test_guidance_invalid_input_is_exit_2_with_its_reason(files):
+@pytest.fixture(scope="module")
+def warm_guidance():
+    """Compile (or load) the guidance kernels outside the per-line alarm (a cold cache takes ~40 s)."""
+    from gnc.guidance.problem import GuidanceProblem
+    from gnc.guidance.scvx import SCvxGuidance
+    SCvxGuidance(GuidanceProblem.from_files("SCVxTime1", nodes=10))
+
+
+def test_guidance_invalid_input_is_exit_2_with_its_reason(files, warm_guidance):
     """``rlv solve`` of a vehicle heavier than its wet mass: the core's ``invalid-input`` reason, exit 2."""
     code, out, err = run_main(["solve", "--scenario", str(files / "heavy_scenario.toml"), "--nodes", "10"])
     assert code == 2 and "invalid-input" in err and "wet mass" in err, err
