@@ -346,6 +346,10 @@ def run_run(args) -> int:
                          "in-process; the solves are wall-clock budgeted)")
     if "comparison_error" in r:
         lines.append(f"  vs in-process run: not available ({r['comparison_error']})")
+    g = r.get("ground")
+    if g:
+        lines.append(f"  ground station: {g['telemetry_received']} telemetry packets (lost {g['link']['lost']}), "
+                     f"{g['commands_sent']} commands, {g['commands_accepted']} accepted")
     if "out_dir" in r:
         from ground_sim.commands.sim import LANDING_GOAL
         from ground_sim.report import write_hil_report

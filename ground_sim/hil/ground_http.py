@@ -111,6 +111,7 @@ table{border-collapse:collapse;font-size:12px;margin:8px 18px}td,th{border:1px s
 <div class="card"><div class="k">distance from pad [m]</div><div class="v" id="horizontal_m">-</div></div>
 <div class="card"><div class="k">tilt from vertical [deg]</div><div class="v" id="tilt_deg">-</div></div>
 <div class="card"><div class="k">|omega_B| [deg/s]</div><div class="v" id="rate_deg_s">-</div></div>
+<div class="card"><div class="k">attitude q_BI (q1 q2 q3, q4 scalar)</div><div class="v" id="q_BI">-</div></div>
 <div class="card"><div class="k">mass [kg]</div><div class="v" id="m_kg">-</div></div>
 <div class="card"><div class="k">thrust command [kN]</div><div class="v" id="thrust_kn">-</div></div>
 <div class="card"><div class="k">gimbal y / z [deg]</div><div class="v" id="gimbal">-</div></div>
@@ -168,6 +169,7 @@ function render(s) {
         ["guidance_latency_s", 2], ["plan_age_s", 1], ["plans_accepted", 0], ["cycle_slips", 0],
         ["guidance_status_name", 0]]) $(id).textContent = f(L[id], d);
     $("gimbal").textContent = f(L.gimbal_y_deg, 2) + " / " + f(L.gimbal_z_deg, 2);
+    $("q_BI").textContent = L.q_BI.map(v => v.toFixed(3)).join(" ");
     $("sensor").textContent = L.sensor_accepted + " / " + L.sensor_rejected;
   }
   $("link_tlm").textContent = k.accepted.TELEMETRY; $("link_bad").textContent = k.rejected_total + " / " + k.lost;

@@ -70,6 +70,8 @@ def test_live_page_updates_and_commands_round_trip(tmp_path):
             t2, h2, n2 = _num(b, "t_s"), _num(b, "altitude_m"), int(b.text("link_tlm"))
             assert t2 > t1 and h2 < h1 and n2 > n1
             assert b.text("mode") == "POWERED_DESCENT" and "ARMED" in b.text("flags")
+            q = [float(x) for x in b.text("q_BI").split()]
+            assert len(q) == 4 and abs(sum(x * x for x in q) - 1.0) < 0.01     # a unit quaternion shown
             assert b.eval("H.t_s.length") >= 10                          # the plots' history fills
             # PING round trip: the node's COMMAND_ACK appears in the page's command log
             b.click("b_ping")
