@@ -14,7 +14,7 @@ import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlparse
 
-from flight_sw.hil.link import check_address
+from flight_sw.hil.link import LinkError, check_address
 
 __all__ = ["serve", "PAGE", "POLL_MS", "scenario_names"]
 
@@ -76,7 +76,11 @@ def serve(station, addr) -> tuple[ThreadingHTTPServer, str]:
     """Start the HTTP server for ``station`` on the loopback ``addr`` (port 0: a free one) in a daemon thread;
     returns ``(server, url)``."""
     host, port = check_address(addr, "http")
-    srv = ThreadingHTTPServer((host, port), _Handler)
+    try:
+        srv = ThreadingHTTPServer((host, port), _Handler)
+    except OSError as exc:
+        raise LinkError(f"http: cannot serve the page on {host}:{port}: {exc.strerror or exc} (another ground "
+                        "station? --http HOST:0 takes any free port)") from None
     srv.daemon_threads = True
     srv.station = station
     threading.Thread(target=srv.serve_forever, name="ground-http", daemon=True).start()

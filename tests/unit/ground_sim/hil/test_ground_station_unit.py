@@ -118,3 +118,13 @@ def _wait(cond, n=200):
             return True
         ev.wait(0.01)
     return False
+
+
+def test_busy_page_port_is_one_clear_error(rig):
+    from flight_sw.hil.link import LinkError
+    _fsw, st, url, _out = rig
+    port = int(url.rsplit(":", 1)[1].strip("/"))
+    with pytest.raises(LinkError, match=rf"http: cannot serve the page on 127.0.0.1:{port}: .*--http HOST:0"):
+        serve(st, ("127.0.0.1", port))
+    with pytest.raises(LinkError, match="not a loopback address"):
+        GroundConfig(http=("10.0.0.1", 8770)).validate()
