@@ -22,8 +22,12 @@ __all__ = [
     "ConfigError", "build", "read_toml", "data_path", "load_table", "require", "defaults_disagreeing",
     "MassProps", "Engine", "Geometry", "Aero", "Limits", "Vehicle",
     "Environment", "BoundaryState", "Scenario", "Weights", "Guidance",
-    "load_vehicle", "load_environment", "load_scenario", "load_guidance",
+    "load_vehicle", "load_environment", "load_scenario", "load_guidance", "MAX_NODES",
 ]
+
+
+#: most nodes a guidance problem may have (the paper flies K = 30; the SOCP grows as K^2 in memory)
+MAX_NODES = 500
 
 
 class ConfigError(ValueError):
@@ -143,7 +147,17 @@ def load_table(cls, path, section: str, extra_ok=()):
 
 def require(cond: bool, msg: str) -> None:
     """Raise :class:`ConfigError` with ``msg`` (``"field: what is wrong"``) unless ``cond``: the one check
-    helper of every ``validate`` in the project."""
+    helper of every ``validate`` in the project.
+
+    Parameters
+    ----------
+    cond : the condition that must hold
+    msg : the error message, starting with the field's name
+
+    Raises
+    ------
+    ConfigError
+    """
     if not cond:
         raise ConfigError(msg)
 
@@ -290,6 +304,7 @@ class Scenario:
     alpha_max_deg: float = 5.0
     q_max_pa: float = 4.0e4
     tof_guess_s: float = 60.0
+    final_thrust_axial: bool = False   # zero gimbal at the last node (Szmuk & Acikmese 2018)
 
     def validate(self):
         _require(self.initial.mass_kg is not None, "initial.mass_kg: required")
@@ -312,23 +327,21 @@ class Weights:
         _require(self.w_nu > 0 and self.w_delta > 0 and self.w_delta_sigma > 0, "weights must be > 0")
 
 
+ALGORITHMS = ("ptr", "paper")
+
+
 @dataclass(frozen=True)
 class Guidance:
     nodes: int
     max_iterations: int
     time_budget_s: float
-    tol_virtual: float           # ||nu||_inf (scaled) under which dynamics count as met
+    tol_virtual: float           # largest re-integrated defect (relative to the problem's scales) of a converged plan
     tol_step: float              # max scaled step ||dx|| + ||du|| under which SCvx has converged
     tol_sigma: float             # |d sigma| / sigma under which the time of flight has converged
     weight_set_1: Weights
     weight_set_2: Weights
     w_m: float = 1.0             # Eq. 26
     tol_cax: float = 1e-3        # Eq. 31 fixed point: largest change of c_ax per node
-    # a stall is accepted as converged if its defects are under this (scaled; 1e-4 is 1 m, 0.1 m/s, 1.4 kg for
-    # the reference problem): steps all rejected at the minimum trust radius (a kink of the state-triggered
-    # constraint, typically), or accepted steps that no longer move (under tol_step / tol_sigma) while the
-    # defects stop decreasing (a linearisation whose best point keeps a small virtual control)
-    tol_virtual_stall: float = 1e-4
     w_T: float = 1.0             # Eq. 26
     trust_radius_init: float = 1.0     # hard cap on Delta[k] (scaled), adapted by the ratio test
     trust_radius_warm: float = 1.0     # ... its start when a reference (warm start) is given
@@ -337,18 +350,35 @@ class Guidance:
     rho_reject: float = 0.0            # ratio test thresholds (actual / predicted reduction)
     rho_shrink: float = 0.25
     rho_grow: float = 0.7
-    sigma_min_s: float = 5.0
-    sigma_max_s: float = 300.0
-    # reference magnitudes of the affine scaling x = S_x x_hat + c_x (see gnc.guidance.scaling)
+    # The paper algorithm's own scaling and stall rule (it reproduces earlier Table 1 runs bit for bit); PTR
+    # derives all of these from the problem (gnc.guidance.scaling) and never calls a stall converged
     scale_length_m: float = 1.0e4
     scale_speed_m_s: float = 1.0e3
     scale_omega_rad_s: float = 0.5
+    sigma_min_s: float = 5.0
+    sigma_max_s: float = 300.0
+    tol_virtual_stall: float = 1e-4
+    # SCP algorithm (gnc.guidance.scvx, .trust): "ptr" (quadratic trust region, Reynolds, Malyuta et al. 2022)
+    # or "paper" (Eqs. 19-21, the ratio-tested hard radius; the shipped default, see guidance.toml)
+    algorithm: str = "paper"
+    # PTR: weight of w sum_k |dx_k|^2 + |du_k|^2 + |d sigma|^2 (scaled) at a cold / warm start, then adapted by
+    # ptr_weight_factor (gnc.guidance.trust.next_weight) within [ptr_weight_min, ptr_weight_max]
+    ptr_weight: float = 1.0
+    ptr_weight_warm: float = 1.0
+    ptr_weight_min: float = 1e-3
+    ptr_weight_max: float = 1e4
+    ptr_weight_factor: float = 2.0
+    # fidelity of a PTR step (unplanned re-integrated defect per unit step): rejected above max, relax under
+    ptr_fidelity_max: float = 0.03
+    ptr_fidelity_relax: float = 0.005
     solver_tol: float = 1e-6           # Clarabel gap/feasibility tolerances near convergence
     solver_tol_coarse: float = 1e-4    # ... while the SCvx step is still large (first iteration included)
     coarse_step_factor: float = 10.0   # "large": step > coarse_step_factor * tol_step
     solver_max_iter: int = 100
     solver_method: str = "qdldl"       # Clarabel direct_solve_method: "qdldl" | "faer"
     stc_enable: bool = True
+    stc_latch_after: int = 3           # PTR: iteration from which a triggered node keeps its AoA bound (warm: 1)
+    stc_trigger_margin: float = 0.1    # PTR: triggered above (1 - margin) Q_max (problem.aoa_linearisation)
     stc_buffer_weight: float = 1.0e3   # penalty on the STC virtual buffer (keeps subproblems feasible)
     integration_substeps: int = 10     # RK4 steps per interval of the FOH discretisation
     # Lossless Time/Mass cases: Gamma enters no cost, so nothing keeps Gamma = |T| (Eq. 27 slack) -- a small
@@ -359,7 +389,7 @@ class Guidance:
     throttle_floor: bool = False
 
     def validate(self):
-        _require(self.nodes >= 3, f"nodes: K must be >= 3 (got {self.nodes})")
+        _require(3 <= self.nodes <= MAX_NODES, f"nodes: K must be >= 3 and <= {MAX_NODES} (got {self.nodes})")
         _require(self.max_iterations >= 1, "max_iterations: must be >= 1")
         _require(self.time_budget_s > 0, "time_budget_s: must be > 0")
         _require(self.tol_virtual > 0 and self.tol_step > 0 and self.tol_sigma > 0, "tolerances must be > 0")
@@ -370,6 +400,15 @@ class Guidance:
         _require(self.rho_reject <= self.rho_shrink < self.rho_grow <= 1.0,
                  "ratio thresholds: need rho_reject <= rho_shrink < rho_grow <= 1")
         _require(0 < self.sigma_min_s < self.sigma_max_s, "sigma bounds: need 0 < sigma_min_s < sigma_max_s")
+        _require(self.algorithm in ALGORITHMS,
+                 f"algorithm: unknown SCP algorithm {self.algorithm!r} (expected one of {', '.join(ALGORITHMS)})")
+        _require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
+                 and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
+                 "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")
+        _require(self.ptr_weight_factor >= 1.0 and 0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
+                 "ptr: need ptr_weight_factor >= 1 and 0 < ptr_fidelity_relax <= ptr_fidelity_max")
+        _require(self.stc_latch_after >= 0 and 0 <= self.stc_trigger_margin < 1,
+                 "stc_latch_after must be >= 0 and stc_trigger_margin in [0, 1)")
         _require(self.integration_substeps >= 1, "integration_substeps: must be >= 1")
         _require(self.solver_method in ("qdldl", "faer"),
                  f"solver_method: unknown Clarabel method {self.solver_method!r} (expected 'qdldl' or 'faer')")
@@ -400,7 +439,18 @@ def load_guidance(path: str | Path | None = None) -> Guidance:
 def defaults_disagreeing(cls, table: Mapping[str, Any], where: str = "") -> list[str]:
     """Where the dataclass ``cls`` (nested dataclasses included) and a TOML table give a parameter two values:
     ``"path: default D, file F"`` for every field with a default that differs from the table's value, and
-    ``"path: required but absent"`` for a required field the table lacks.  Empty: one source of truth."""
+    ``"path: required but absent"`` for a required field the table lacks.  Empty: one source of truth.
+
+    Parameters
+    ----------
+    cls : a (frozen) dataclass of parameters
+    table : the TOML table it is read from
+    where : dotted prefix of the reported paths
+
+    Returns
+    -------
+    list of str, one line per disagreement
+    """
     out = []
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):

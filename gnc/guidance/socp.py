@@ -14,7 +14,8 @@ Variables (all scaled, see :mod:`gnc.guidance.scaling`)::
 
 Constraint rows, with the paper's equation numbers:
 
-* zero cone: initial and final boundary conditions (Table 2), linearised quaternion norm (Eq. 16);
+* zero cone: initial and final boundary conditions (Table 2; optionally no lateral thrust at the last node),
+  linearised quaternion norm (Eq. 16);
 * nonnegative: dry mass (Eq. 5), thrust lower bound by Taylor (Eq. 18) or ``T_min <= Gamma <= T_max`` and
   ``cos(delta) Gamma <= T_x`` (Eqs. 28-29), linearised state-triggered AoA constraint with a buffer
   ``beta >= 0`` (Eq. 17), trust-region sums and radius (Eq. 19), sigma trust region and bounds (Eq. 19),
@@ -48,6 +49,7 @@ class Structure:
     q0_fixed: bool
     slew: bool
     stc: bool
+    final_axial: bool = False     # thrust along x_B at the last node (scenario.final_thrust_axial)
 
 
 class _Rows:
@@ -129,6 +131,7 @@ class Layout:
     r_stc: np.ndarray
     r_radius: np.ndarray
     r_sig_tr: int         # sigma - dsig <= sigma_bar ; -sigma - dsig <= -sigma_bar
+    r_sig_b: int          # sigma <= sigma_max ; -sigma <= -sigma_min (per solve, see scaling.sigma_bounds)
     r_trx: np.ndarray     # (K,) first row of the state trust-region cone
     r_tru: np.ndarray
     r_slew: np.ndarray    # lossless: (K-1) pairs; SCVx: first row of each slew cone
@@ -208,6 +211,9 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
     r_final = int(R.block(ZERO, len(final_states))[0])
     R.add(r_final + np.arange(len(final_states)), iX[K - 1, final_states], 1.0)
     qn_nodes = np.arange(0 if not st.q0_fixed else 1, K - 1)
+    if st.final_axial:                                                # no lateral thrust at touchdown
+        r_fax = int(R.block(ZERO, 2)[0])
+        R.add([r_fax, r_fax + 1], [iU[K - 1, 1], iU[K - 1, 2]], 1.0)
     r_qn = R.block(ZERO, 1, len(qn_nodes))
     cQN = R.add(r_qn[:, None], iX[qn_nodes][:, I_Q:I_Q + 4])
     # ---------------------------------------------------------------- nonnegative orthant (A x <= b)
@@ -320,8 +326,6 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
     b0[r_om] = consts.omega_max_hat
     if not st.lossless:
         b0[r_tmax] = consts.t_max_hat
-    b0[r_sig_b] = consts.sigma_max_hat
-    b0[r_sig_b + 1] = -consts.sigma_min_hat
     c_thrust_cols = iG if st.lossless else isT
 
     return Layout(
@@ -332,7 +336,7 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
         pA=pos[cA], pBm=pos[cBm], pBp=pos[cBp], pS=pos[cS], qn_nodes=qn_nodes, pQN=pos[cQN],
         pTay=pos[cTay] if cTay.size else cTay, pSTC=pos[cSTC] if cSTC.size else cSTC,
         r_dyn=r_dyn, r_init=r_init, r_final=r_final, r_qn=r_qn, r_tay=r_tay, r_gam=r_g, r_stc=r_stc,
-        r_radius=r_radius, r_sig_tr=r_sig_tr, r_trx=r_trx, r_tru=r_tru, r_slew=r_slew,
+        r_radius=r_radius, r_sig_tr=r_sig_tr, r_sig_b=r_sig_b, r_trx=r_trx, r_tru=r_tru, r_slew=r_slew,
         c_thrust_cols=c_thrust_cols,
     )
 
@@ -348,8 +352,6 @@ class ProblemConstants:
     tan_glide: float
     tilt_cone: float       # sqrt((1 - cos theta_max) / 2)
     omega_max_hat: float
-    sigma_min_hat: float
-    sigma_max_hat: float
 
 
 # -------------------------------------------------------------------------------------------- assembly
