@@ -66,25 +66,33 @@ def _aug_rhs(y, lam_m, lam_p, u_k, u_k1, cax_k, cax_k1, sigma, p, u, f, Aj, Bj, 
     dynamics_jac_into(y[_OX:_OX + NX], u, cax, p, f, Aj, Bj, True, wk)
     for i in range(NX):
         dy[_OX + i] = sigma * f[i]
-    # sigma * A @ [Phi | Bm | Bp | S] + forcing terms
+    # sigma * A @ [Phi | Bm | Bp | S] + forcing terms.  Row i of each product is accumulated as the rows l of
+    # [Phi | Bm | Bp | S] scaled by A[i, l], skipping the structural zeros of A (about half of it: r_y, r_z and
+    # omega_x enter no right-hand side) -- contiguous inner loops, the same sums in the same order as the
+    # dense l-loop, hence the same bits (tests/unit/gnc/test_discretize.py)
     for i in range(NX):
         for j in range(NX):
-            acc = 0.0
-            for l in range(NX):
-                acc += Aj[i, l] * y[_OPHI + l * NX + j]
-            dy[_OPHI + i * NX + j] = sigma * acc
+            dy[_OPHI + i * NX + j] = 0.0
         for j in range(NU):
-            am = 0.0
-            ap = 0.0
-            for l in range(NX):
-                am += Aj[i, l] * y[_OBM + l * NU + j]
-                ap += Aj[i, l] * y[_OBP + l * NU + j]
-            dy[_OBM + i * NU + j] = sigma * (am + Bj[i, j] * lam_m)
-            dy[_OBP + i * NU + j] = sigma * (ap + Bj[i, j] * lam_p)
-        acc = 0.0
+            dy[_OBM + i * NU + j] = 0.0
+            dy[_OBP + i * NU + j] = 0.0
+        dy[_OS + i] = 0.0
         for l in range(NX):
-            acc += Aj[i, l] * y[_OS + l]
-        dy[_OS + i] = sigma * acc + f[i]
+            a = Aj[i, l]
+            if a == 0.0:
+                continue
+            for j in range(NX):
+                dy[_OPHI + i * NX + j] += a * y[_OPHI + l * NX + j]
+            for j in range(NU):
+                dy[_OBM + i * NU + j] += a * y[_OBM + l * NU + j]
+                dy[_OBP + i * NU + j] += a * y[_OBP + l * NU + j]
+            dy[_OS + i] += a * y[_OS + l]
+        for j in range(NX):
+            dy[_OPHI + i * NX + j] *= sigma
+        for j in range(NU):
+            dy[_OBM + i * NU + j] = sigma * (dy[_OBM + i * NU + j] + Bj[i, j] * lam_m)
+            dy[_OBP + i * NU + j] = sigma * (dy[_OBP + i * NU + j] + Bj[i, j] * lam_p)
+        dy[_OS + i] = sigma * dy[_OS + i] + f[i]
 
 
 @njit(cache=True)

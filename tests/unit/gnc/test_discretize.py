@@ -78,3 +78,47 @@ def test_affine_term_reproduces_the_propagated_state(setup):
     for k in range(pr.K - 1):
         pred = ws.A[k] @ X[k] + ws.Bm[k] @ U[k] + ws.Bp[k] @ U[k + 1] + ws.S[k] * sigma + ws.z[k]
         np.testing.assert_allclose(pred, ws.x_prop[k], rtol=1e-10, atol=1e-6)
+
+
+def _dense_rk4(pr, X, U, sigma, cax, n_sub):
+    """The augmented FOH system integrated with dense numpy products (no zero-skipping), same RK4 steps."""
+    from gnc.models.dynamics import dynamics_jac
+    K = X.shape[0]
+    h = 1.0 / (K - 1) / n_sub
+    f, A, B = np.zeros(NX), np.zeros((NX, NX)), np.zeros((NX, NU))
+
+    def rhs(x, M, lm, k):
+        u = lm * U[k] + (1 - lm) * U[k + 1]
+        dynamics_jac(x, u, lm * cax[k] + (1 - lm) * cax[k + 1], pr.params, f, A, B, True)
+        dM = sigma * A @ M
+        dM[:, NX:NX + NU] += sigma * B * lm
+        dM[:, NX + NU:NX + 2 * NU] += sigma * B * (1 - lm)
+        dM[:, -1] += f
+        return sigma * f.copy(), dM
+
+    out = []
+    for k in range(K - 1):
+        x, M = X[k].copy(), np.hstack([np.eye(NX), np.zeros((NX, 2 * NU + 1))])
+        for s in range(n_sub):
+            l0, lh, l1 = 1 - s / n_sub, 1 - (s + 0.5) / n_sub, 1 - (s + 1) / n_sub
+            k1 = rhs(x, M, l0, k)
+            k2 = rhs(x + 0.5 * h * k1[0], M + 0.5 * h * k1[1], lh, k)
+            k3 = rhs(x + 0.5 * h * k2[0], M + 0.5 * h * k2[1], lh, k)
+            k4 = rhs(x + h * k3[0], M + h * k3[1], l1, k)
+            x = x + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            M = M + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        out.append((x, M))
+    return out
+
+
+def test_kernel_equals_the_dense_variational_products(setup):
+    """The kernel skips the zeros of df/dx in sigma A [Phi | Bm | Bp | S]: no nonzero may be skipped -- every
+    block equals the dense-product integration to rounding."""
+    pr, X, U, sigma, cax, _ = setup
+    ws = discretize(Workspace(pr.K), X, U, sigma, cax, pr.params, 4)
+    for k, (x, M) in enumerate(_dense_rk4(pr, X, U, sigma, cax, 4)):
+        np.testing.assert_allclose(ws.x_prop[k], x, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(ws.A[k], M[:, :NX], rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(ws.Bm[k], M[:, NX:NX + NU], rtol=1e-10, atol=1e-14)
+        np.testing.assert_allclose(ws.Bp[k], M[:, NX + NU:NX + 2 * NU], rtol=1e-10, atol=1e-14)
+        np.testing.assert_allclose(ws.S[k], M[:, -1], rtol=1e-10, atol=1e-12)
