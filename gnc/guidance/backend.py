@@ -20,6 +20,17 @@ from gnc.guidance.socp import NONNEG, ZERO, Layout, build_layout, csc_matrix, ne
 from gnc.models.dynamics import NU, NX
 
 
+def refinement_tolerances(tol: float) -> tuple[float, float]:
+    """Iterative-refinement stop ``(reltol, abstol)`` of Clarabel's KKT solves for an interior-point tolerance
+    ``tol``: each solve refined to 1e-4 of ``tol`` (1e-8 at the loop's coarse 1e-4, 1e-10 at its final 1e-6),
+    never finer than Clarabel's own 1e-13 / 1e-12 -- instead of always those.  Measured on the subproblems of
+    a SCVxTime1 cold solve (bench/subproblem.py): 22 % less per interior-point iteration (1.77 -> 1.38 ms)
+    with the same iterations, objectives and cone residuals; a 1e-9 solve still reaches Solved
+    (tests/integration/test_socp_parity.py)."""
+    rel = min(max(1e-4 * tol, 1e-13), 1e-8)
+    return rel, max(0.1 * rel, 1e-12)
+
+
 def clarabel_settings(settings) -> "clarabel.DefaultSettings":
     """Clarabel settings of the guidance (``gnc.config.Guidance``): updates allowed, tolerances from it."""
     s = clarabel.DefaultSettings()
@@ -33,6 +44,7 @@ def clarabel_settings(settings) -> "clarabel.DefaultSettings":
     s.tol_feas = tol
     s.max_iter = settings.solver_max_iter
     s.direct_solve_method = settings.solver_method
+    s.iterative_refinement_reltol, s.iterative_refinement_abstol = refinement_tolerances(tol)
     return s
 
 
@@ -71,9 +83,12 @@ class SolverInstance:
         self.cones = clarabel_cones(L)
         self.settings = clarabel_settings(problem.settings)
         # views of b: the centre rows of the trust-region cones (Eq. 19), one block of 1 + n rows per node
-        self.b_trx = self.b[L.r_trx[0]:L.r_trx[0] + L.st.K * (1 + NX)].reshape(L.st.K, 1 + NX)[:, 1:]
-        self.b_tru = self.b[L.r_tru[0]:L.r_tru[0] + L.st.K * (1 + NU)].reshape(L.st.K, 1 + NU)[:, 1:]
-        assert np.all(np.diff(L.r_trx) == 1 + NX) and np.all(np.diff(L.r_tru) == 1 + NU)
+        # (None when the layout has no Eq. 19-20 rows: PTR, see gnc.guidance.socp.Structure.trust_rows)
+        self.b_trx = self.b_tru = None
+        if L.st.trust_rows:
+            self.b_trx = self.b[L.r_trx[0]:L.r_trx[0] + L.st.K * (1 + NX)].reshape(L.st.K, 1 + NX)[:, 1:]
+            self.b_tru = self.b[L.r_tru[0]:L.r_tru[0] + L.st.K * (1 + NU)].reshape(L.st.K, 1 + NU)[:, 1:]
+            assert np.all(np.diff(L.r_trx) == 1 + NX) and np.all(np.diff(L.r_tru) == 1 + NU)
         self.solver = None
         self.setups = 0
         self._p_dirty = True
@@ -89,6 +104,8 @@ class SolverInstance:
         self.settings.time_limit = max(time_limit, 1e-3)
         if tol is not None:
             self.settings.tol_gap_abs = self.settings.tol_gap_rel = self.settings.tol_feas = tol
+            rel, ab = refinement_tolerances(tol)
+            self.settings.iterative_refinement_reltol, self.settings.iterative_refinement_abstol = rel, ab
         if self.solver is None or not self.solver.is_data_update_allowed():
             self.solver = clarabel.DefaultSolver(self.P, self.c, self.A, self.b, self.cones, self.settings)
             self.setups += 1
