@@ -89,7 +89,8 @@ class GuidanceProblem:
 
     def structure(self, q0_fixed: bool) -> Structure:
         return Structure(K=self.K, lossless=self.case.lossless, cost=self.case.cost, q0_fixed=q0_fixed,
-                         slew=self.vehicle.engine.thrust_slew_max_n_s > 0, stc=self.settings.stc_enable)
+                         slew=self.vehicle.engine.thrust_slew_max_n_s > 0, stc=self.settings.stc_enable,
+                         trust_rows=self.settings.algorithm != "ptr")
 
     @property
     def weights(self) -> config.Weights:

@@ -271,14 +271,15 @@ class SCvxGuidance:
             self._stc(X, self._stc_h)
             data[L.pSTC] = self._stc_coef
             b[L.r_stc] = self._stc_b
-        # trust regions, Eq. 19, and the sigma bounds of this solve
-        b[L.r_radius] = _PTR_RADIUS if ptr else radius
-        b[L.r_sig_tr] = sigma / ds
-        b[L.r_sig_tr + 1] = -sigma / ds
+        # trust regions, Eq. 19 (rows absent under PTR: socp.Structure.trust_rows), and the sigma bounds
+        if L.st.trust_rows:
+            b[L.r_radius] = _PTR_RADIUS if ptr else radius
+            b[L.r_sig_tr] = sigma / ds
+            b[L.r_sig_tr + 1] = -sigma / ds
+            np.negative(Xh, out=inst.b_trx)
+            np.negative(Uh, out=inst.b_tru)
         b[L.r_sig_b] = self._sig_bounds[1] / ds
         b[L.r_sig_b + 1] = -self._sig_bounds[0] / ds
-        np.negative(Xh, out=inst.b_trx)
-        np.negative(Uh, out=inst.b_tru)
         if L.st.slew:
             lim = pr.vehicle.engine.thrust_slew_max_n_s * sigma / (pr.K - 1) / du
             if L.st.lossless:

@@ -48,6 +48,10 @@ class Structure:
     q0_fixed: bool
     slew: bool
     stc: bool
+    # the paper's linear trust region (Eqs. 19-20: per-node cones, their sums, the hard radius, |Delta| and the
+    # sigma trust rows, with e_x, e_u, Delta, s_Delta, Delta_sigma); False under PTR, whose trust region is the
+    # quadratic cost P -- the rows could never bind there and cost 37 % of the KKT rows (tests/unit/gnc/test_socp.py)
+    trust_rows: bool = True
 
 
 class _Rows:
@@ -178,11 +182,13 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
     iG = var(K) if st.lossless else np.zeros(0, dtype=np.int64)
     isig = var()
     is_nu = var()
-    iex = var(K)
-    ieu = var(K)
-    iD = var(K)
-    is_D = var()
-    idsig = var()
+    tr = st.trust_rows
+    none = np.zeros(0, dtype=np.int64)
+    iex = var(K) if tr else none
+    ieu = var(K) if tr else none
+    iD = var(K) if tr else none
+    is_D = var() if tr else -1              # -1: no such variable (trust_rows off)
+    idsig = var() if tr else -1
     isT = var(K) if thrust_epi else np.zeros(0, dtype=np.int64)
     ibeta = var(K) if st.stc else np.zeros(0, dtype=np.int64)
     n = nxt
@@ -236,15 +242,17 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
     else:
         r_stc = np.zeros(0, dtype=np.int64)
         cSTC = np.zeros((0, 8), dtype=np.int64)
-    r_sum = R.block(NONNEG, 1, K)                                     # e_x + e_u - Delta <= 0
-    R.add(r_sum, iex, 1.0)
-    R.add(r_sum, ieu, 1.0)
-    R.add(r_sum, iD, -1.0)
-    r_radius = R.block(NONNEG, 1, K)                                  # Delta <= radius
-    R.add(r_radius, iD, 1.0)
-    r_sig_tr = int(R.block(NONNEG, 2)[0])
-    R.add([r_sig_tr, r_sig_tr], [isig, idsig], [1.0, -1.0])
-    R.add([r_sig_tr + 1, r_sig_tr + 1], [isig, idsig], [-1.0, -1.0])
+    r_radius, r_sig_tr = none, -1
+    if tr:
+        r_sum = R.block(NONNEG, 1, K)                                 # e_x + e_u - Delta <= 0
+        R.add(r_sum, iex, 1.0)
+        R.add(r_sum, ieu, 1.0)
+        R.add(r_sum, iD, -1.0)
+        r_radius = R.block(NONNEG, 1, K)                              # Delta <= radius
+        R.add(r_radius, iD, 1.0)
+        r_sig_tr = int(R.block(NONNEG, 2)[0])
+        R.add([r_sig_tr, r_sig_tr], [isig, idsig], [1.0, -1.0])
+        R.add([r_sig_tr + 1, r_sig_tr + 1], [isig, idsig], [-1.0, -1.0])
     r_sig_b = int(R.block(NONNEG, 2)[0])
     R.add([r_sig_b, r_sig_b + 1], [isig, isig], [1.0, -1.0])
     if st.slew and st.lossless:
@@ -282,15 +290,17 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
         R.add(r_te, isT, -1.0)
         for j in range(3):
             R.add(r_te + 1 + j, iU[:, j], -1.0)
-    r_trx = R.block(SOC, 1 + NX, K)                                   # Eq. 19: |dx_k| <= e_x
-    R.add(r_trx, iex, -1.0)
-    R.add(r_trx[:, None] + 1 + np.arange(NX)[None, :], iX, -1.0)
-    r_tru = R.block(SOC, 1 + NU, K)                                   # |du_k| <= e_u (Gamma is a slack,
-    R.add(r_tru, ieu, -1.0)                                           # nothing is linearised in it)
-    R.add(r_tru[:, None] + 1 + np.arange(NU)[None, :], iU, -1.0)
-    r_sD = int(R.block(SOC, 1 + K)[0])                                # Eq. 20: |Delta| <= s_Delta
-    R.add(r_sD, is_D, -1.0)
-    R.add(r_sD + 1 + kk, iD, -1.0)
+    r_trx, r_tru = none, none
+    if tr:
+        r_trx = R.block(SOC, 1 + NX, K)                               # Eq. 19: |dx_k| <= e_x
+        R.add(r_trx, iex, -1.0)
+        R.add(r_trx[:, None] + 1 + np.arange(NX)[None, :], iX, -1.0)
+        r_tru = R.block(SOC, 1 + NU, K)                               # |du_k| <= e_u (Gamma is a slack,
+        R.add(r_tru, ieu, -1.0)                                       # nothing is linearised in it)
+        R.add(r_tru[:, None] + 1 + np.arange(NU)[None, :], iU, -1.0)
+        r_sD = int(R.block(SOC, 1 + K)[0])                            # Eq. 20: |Delta| <= s_Delta
+        R.add(r_sD, is_D, -1.0)
+        R.add(r_sD + 1 + kk, iD, -1.0)
     if st.slew and not st.lossless:
         r_slew = R.block(SOC, 4, K - 1)                               # Eq. 30 on |T_{k+1} - T_k|
         for j in range(3):

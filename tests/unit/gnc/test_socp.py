@@ -81,3 +81,29 @@ def test_stc_linearisation_matches_finite_differences_of_eq10():
     # the row reproduces h at the reference: coef . x_hat - b = h
     assert coef[0] @ (x[cols] / dx[cols]) - b[0] == pytest.approx(h[0], rel=1e-9)
     assert np.all(coef[2] == 0.0) and b[2] == 0.0 and h[2] == 0.0
+
+
+def test_ptr_layout_drops_the_trust_rows_without_moving_the_optimum():
+    """Under PTR the trust region is the quadratic cost: the paper's Eq. 19-20 rows (kept, radius 1e3 and
+    unpriced) never bind, so the layout without them has the same optimum -- with 37 % fewer rows."""
+    import dataclasses
+    from gnc.guidance.socp import Structure
+
+    def first(trust_rows):
+        pr = GuidanceProblem.from_files("SCVxTime1", nodes=8)
+        pr.settings = dataclasses.replace(pr.settings, algorithm="ptr")
+        st = pr.structure
+        pr.structure = lambda q0: dataclasses.replace(st(q0), trust_rows=trust_rows)
+        g = SCvxGuidance(pr)
+        x0, q0 = pr.initial_state()
+        sp = g.first_subproblem(x0, q0)
+        return sp.layout, sp.solve_clarabel(1e-7)
+
+    (Lk, kept), (Ld, dropped) = first(True), first(False)
+    assert GuidanceProblem.from_files("SCVxTime1", nodes=8).structure(False).trust_rows    # paper: kept
+    assert "Solved" in str(kept.status) and "Solved" in str(dropped.status)
+    assert Ld.m < 0.7 * Lk.m and Ld.n == Lk.n - 3 * 8 - 2 and Ld.is_D == Ld.idsig == -1
+    assert float(dropped.obj_val) == pytest.approx(float(kept.obj_val), rel=1e-6, abs=1e-7)
+    xk, xd = np.asarray(kept.x), np.asarray(dropped.x)
+    np.testing.assert_allclose(xd[Ld.iX], xk[Lk.iX], atol=1e-4)
+    np.testing.assert_allclose(xd[Ld.iU], xk[Lk.iU], atol=1e-4)
