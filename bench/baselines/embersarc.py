@@ -190,36 +190,38 @@ def problem_files():
 
 
 def bench_embersarc(quick: bool, K: int = 50, case: str = "SCVxTime1", reps: int = 3, progress=None) -> dict:
-    """Ours (cold solves, CPU time) against the EmbersArc-style loop on the non-dimensional problem at ``K``.
+    """Ours (PTR, cold solves, CPU time) against the EmbersArc-style loop on the non-dimensional problem at
+    ``K``.
 
-    Full mode runs the reference loop to its end; quick mode runs 2 of its iterations and extrapolates its
-    CPU time per iteration to :data:`EMBERSARC_ITERATIONS` (said so in the note)."""
+    Full mode runs the reference loop to its end; quick mode does not run it."""
     say = progress or (lambda *_: None)
     files = problem_files()
+    if quick:
+        # its first iterations (far from feasible) cost several times its later ones: no honest
+        # extrapolation from a few, and the whole loop (15-30 s of CPU) does not fit CI's two minutes
+        return dict(available=False, reason="full mode only (python -m bench): the reference loop takes 15-30 s")
     if files is None:
         return dict(available=False, reason="the non-dimensional problem files (gnc/data/problems/szmuk2018) "
                                               "are not there yet")
     from bench.guidance import timed_solve
     from gnc.guidance.problem import GuidanceProblem
     from gnc.guidance.scvx import SCvxGuidance
+    import dataclasses
     pr = GuidanceProblem.from_files(case, nodes=K, vehicle=files[0], environment=files[1], scenario=files[2])
+    # the problem-scaled PTR loop (the paper loop's scales are for the 1e4 m vehicle: issue 12)
+    pr.settings = dataclasses.replace(pr.settings, algorithm="ptr")
+    pr = GuidanceProblem(pr.vehicle, pr.env, pr.scenario, pr.settings, pr.case, K)
     g = SCvxGuidance(pr)
     x0, q0 = pr.initial_state()
     g.solve(x0, q0)
     ours = [timed_solve(g, x0, q0)[1] for _ in range(reps)]
     cpu_ours = float(np.median([o["cpu"] for o in ours]))
     say(f"embersarc-style reference, nondim K={K}: ours {cpu_ours * 1e3:.0f} ms CPU, {ours[0]['iterations']} it")
-    n_it = 2 if quick else 40
     c0 = time.process_time()
-    ref = solve(pr, max_iterations=n_it, progress=say)
-    cpu_ref = time.process_time() - c0
-    if quick:
-        full = cpu_ref / max(ref.iterations, 1) * EMBERSARC_ITERATIONS
-        note = (f"quick: {ref.iterations} reference iterations, CPU per iteration x {EMBERSARC_ITERATIONS} "
-                f"(the public implementation's count)")
-    else:
-        full = cpu_ref
-        note = f"reference ran {ref.iterations} iterations ({ref.status}, t_f {ref.sigma_s:.4f})"
+    ref = solve(pr, max_iterations=40, progress=say)
+    full = time.process_time() - c0
+    note = (f"CPU times; the reference ran {ref.iterations} iterations ({ref.status}, t_f {ref.sigma_s:.4f}; the "
+            f"public implementation: {EMBERSARC_ITERATIONS}, 3.7711)")
     return dict(available=True, K=K, case=case, ours_cpu_s=cpu_ours, ours_iterations=ours[0]["iterations"],
                 ours_status=ours[0]["status"], ours_tof=ours[0]["sigma_s"], reference_cpu_s=full,
                 reference=dict(status=ref.status, iterations=ref.iterations, tof=ref.sigma_s, wall_s=ref.wall_s,

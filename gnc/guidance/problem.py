@@ -89,8 +89,7 @@ class GuidanceProblem:
 
     def structure(self, q0_fixed: bool) -> Structure:
         return Structure(K=self.K, lossless=self.case.lossless, cost=self.case.cost, q0_fixed=q0_fixed,
-                         slew=self.vehicle.engine.thrust_slew_max_n_s > 0, stc=self.settings.stc_enable,
-                         trust_rows=self.settings.algorithm != "ptr")
+                         slew=self.vehicle.engine.thrust_slew_max_n_s > 0, stc=self.settings.stc_enable)
 
     @property
     def weights(self) -> config.Weights:

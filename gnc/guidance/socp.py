@@ -49,8 +49,12 @@ class Structure:
     slew: bool
     stc: bool
     # the paper's linear trust region (Eqs. 19-20: per-node cones, their sums, the hard radius, |Delta| and the
-    # sigma trust rows, with e_x, e_u, Delta, s_Delta, Delta_sigma); False under PTR, whose trust region is the
-    # quadratic cost P -- the rows could never bind there and cost 37 % of the KKT rows (tests/unit/gnc/test_socp.py)
+    # sigma trust rows, with e_x, e_u, Delta, s_Delta, Delta_sigma).  Under PTR the trust region is the quadratic
+    # cost P and these rows never bind: False leaves them out, the same optimum (tests/unit/gnc/test_socp.py) with
+    # 37 % fewer rows -- 1.8x faster on the non-dimensional problem.  Not yet the PTR default: the loop's step
+    # test at the coarse 1e-4 tolerance is noise-limited (a 1e-4 gap allows steps of ~1e-2 under a unit
+    # quadratic weight), and without the rows the warm restart of test_guidance_ptr.py walks on to the better
+    # stationary point in 10 iterations instead of stopping in 3.
     trust_rows: bool = True
 
 
