@@ -83,7 +83,7 @@ class SolverInstance:
         self.cones = clarabel_cones(L)
         self.settings = clarabel_settings(problem.settings)
         # views of b: the centre rows of the trust-region cones (Eq. 19), one block of 1 + n rows per node
-        # (None when the layout has no Eq. 19-20 rows: PTR, see gnc.guidance.socp.Structure.trust_rows)
+        # (None when the layout has no Eq. 19-20 rows: gnc.guidance.socp.Structure.trust_rows off)
         self.b_trx = self.b_tru = None
         if L.st.trust_rows:
             self.b_trx = self.b[L.r_trx[0]:L.r_trx[0] + L.st.K * (1 + NX)].reshape(L.st.K, 1 + NX)[:, 1:]
