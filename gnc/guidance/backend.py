@@ -20,13 +20,17 @@ from gnc.guidance.socp import NONNEG, ZERO, Layout, build_layout, csc_matrix, ne
 from gnc.models.dynamics import NU, NX
 
 
-def refinement_tolerances(tol: float) -> tuple[float, float]:
+def refinement_tolerances(tol: float, algorithm: str = "ptr") -> tuple[float, float]:
     """Iterative-refinement stop ``(reltol, abstol)`` of Clarabel's KKT solves for an interior-point tolerance
-    ``tol``: each solve refined to 1e-4 of ``tol`` (1e-8 at the loop's coarse 1e-4, 1e-10 at its final 1e-6),
-    never finer than Clarabel's own 1e-13 / 1e-12 -- instead of always those.  Measured on the subproblems of
-    a SCVxTime1 cold solve (bench/subproblem.py): 22 % less per interior-point iteration (1.77 -> 1.38 ms)
-    with the same iterations, objectives and cone residuals; a 1e-9 solve still reaches Solved
-    (tests/integration/test_socp_parity.py)."""
+    ``tol``.  PTR: each solve refined to 1e-4 of ``tol`` (1e-8 at the loop's coarse 1e-4, 1e-10 at its final
+    1e-6), never finer than Clarabel's own 1e-13 / 1e-12 -- instead of always those.  Measured on the
+    subproblems of a SCVxTime1 cold solve (bench/subproblem.py): 1.47 -> 1.02 ms per interior-point iteration
+    under PTR's quadratic term (paper form: 1.77 -> 1.38 ms) with the same iterations, objectives and cone
+    residuals; a 1e-9 solve still reaches Solved (tests/integration/test_socp_parity.py).  The paper loop keeps
+    Clarabel's values: it reproduces Table 1 as before, and its set-2 paths move with any perturbation of a
+    subproblem (SCVxTime2's closed-loop mass error went from 2.3 % to 3.05 % of the 3 % goal with it)."""
+    if algorithm != "ptr":
+        return 1e-13, 1e-12
     rel = min(max(1e-4 * tol, 1e-13), 1e-8)
     return rel, max(0.1 * rel, 1e-12)
 
@@ -44,7 +48,7 @@ def clarabel_settings(settings) -> "clarabel.DefaultSettings":
     s.tol_feas = tol
     s.max_iter = settings.solver_max_iter
     s.direct_solve_method = settings.solver_method
-    s.iterative_refinement_reltol, s.iterative_refinement_abstol = refinement_tolerances(tol)
+    s.iterative_refinement_reltol, s.iterative_refinement_abstol = refinement_tolerances(tol, settings.algorithm)
     return s
 
 
@@ -104,7 +108,7 @@ class SolverInstance:
         self.settings.time_limit = max(time_limit, 1e-3)
         if tol is not None:
             self.settings.tol_gap_abs = self.settings.tol_gap_rel = self.settings.tol_feas = tol
-            rel, ab = refinement_tolerances(tol)
+            rel, ab = refinement_tolerances(tol, "ptr" if self.quadratic else "paper")
             self.settings.iterative_refinement_reltol, self.settings.iterative_refinement_abstol = rel, ab
         if self.solver is None or not self.solver.is_data_update_allowed():
             self.solver = clarabel.DefaultSolver(self.P, self.c, self.A, self.b, self.cones, self.settings)
