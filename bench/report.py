@@ -21,7 +21,8 @@ block is rewritten only when its run succeeded (a failed run leaves the old bloc
 The stamp names the *code tree*: the git tree of the working copy without the documentation pages
 (:data:`DOC_PATHS`), so that committing the regenerated documentation does not make it stale.  ``--check``
 recomputes it and lists every block whose stamp names another tree (stale), every marker without a registered
-block and every registered block that no document shows; exit 1 if a block is stale, unstamped or unknown.  ``--only`` takes block or run names and
+block and every registered block that no document shows, and the README's size; exit 1 if a block is stale,
+unstamped or unknown, or the README is over :data:`README_BUDGET`.  ``--only`` takes block or run names and
 refreshes just those.  Guarded by ``tests/unit/bench/test_report.py``.
 """
 from __future__ import annotations
@@ -45,6 +46,7 @@ from bench.machine import REPO, cpu_model
 # file that a shown command reads) are code
 DOC_PATHS = ("README.md", "docs/*.md")
 OUT_ROOT = Path("out") / "report"                 # artefacts of the runs (git-ignored)
+README_BUDGET = 15360                             # bytes: the README stays a map and a tour (issue 15)
 BEGIN = re.compile(r"^<!-- begin generated: (?P<name>[\w.-]+) -->[ \t]*$", re.M)
 END = "<!-- end generated: {name} -->"
 STAMP = re.compile(r"^<!-- stamp: (?P<json>\{.*\}) -->[ \t]*$", re.M)
@@ -426,6 +428,8 @@ def check(repo: Path = REPO) -> dict:
             else:
                 report["stale"].append(f"{tag} (commit {str(stamp.get('commit'))[:12]})")
     report["missing"] = [n for n in BLOCKS if n not in seen]
+    readme = repo / "README.md"
+    report["readme_bytes"] = readme.stat().st_size if readme.exists() else 0
     return report
 
 
@@ -497,12 +501,14 @@ def main(argv=None) -> int:
         return 0
     if args.check:
         rep = check()
+        over = rep["readme_bytes"] > README_BUDGET
         print(f"code tree {str(rep['tree'])[:12]}: {len(rep['fresh'])} fresh, {len(rep['stale'])} stale, "
-              f"{len(rep['unstamped'])} unstamped, {len(rep['unknown'])} unknown, {len(rep['missing'])} not shown")
+              f"{len(rep['unstamped'])} unstamped, {len(rep['unknown'])} unknown, {len(rep['missing'])} not shown; "
+              f"README.md {rep['readme_bytes']} bytes ({'OVER' if over else 'within'} the {README_BUDGET} budget)")
         for key in ("stale", "unstamped", "unknown", "missing"):
             for item in rep[key]:
                 print(f"  {key}: {item}")
-        return 0 if not (rep["stale"] or rep["unstamped"] or rep["unknown"]) else 1
+        return 0 if not (rep["stale"] or rep["unstamped"] or rep["unknown"] or over) else 1
     try:
         rep = generate(args.only)
     except ValueError as exc:

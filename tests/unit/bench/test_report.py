@@ -133,6 +133,7 @@ def test_check_tells_fresh_from_stale_and_unknown(repo):
     assert rep["fresh"] == ["README.md:solve"] and rep["stale"] == []
     assert rep["unknown"] == ["docs/a.md:mystery"]
     assert "cases" in rep["missing"]
+    assert rep["readme_bytes"] == (repo / "README.md").stat().st_size
     (repo / "code.py").write_text("x = 3\n")
     rep = report.check(repo)
     assert rep["fresh"] == [] and rep["stale"][0].startswith("README.md:solve")
