@@ -155,7 +155,7 @@ BLOCKS = {b.name: b for b in (
     Block("montecarlo", "montecarlo"),
     Block("montecarlo-short", "montecarlo", keep=head(4)),
     Block("bench-targets", "bench-quick", keep=section(r"^\s*\d+\.\s+Targets")),
-    Block("bench-targets-short", "bench-quick", keep=chain(section(r"^\s*\d+\.\s+Targets"), head(5))),
+    Block("bench-targets-short", "bench-quick", keep=chain(section(r"^\s*\d+\.\s+Targets"), head(4))),
     Block("cli-reference", "cli-reference", markdown=True),
 )}
 
