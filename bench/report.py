@@ -287,7 +287,7 @@ def find_regions(text: str, where: str = "<text>") -> list[Region]:
 def render_body(block: Block, command: str, output: str, stamp: Stamp) -> str:
     """The text between a block's markers: stamp key, the output (fenced, with its command), visible stamp."""
     shown = block.keep(output) if block.keep else output
-    shown = shown.rstrip("\n")
+    shown = "\n".join(line.rstrip() for line in shown.rstrip("\n").splitlines())    # padded table columns
     if block.markdown:
         body = shown
     else:

@@ -63,6 +63,11 @@ def test_render_body_carries_the_command_output_and_a_readable_stamp():
     assert "(dirty)" in report.render_body(Block("solve", "solve"), "rlv solve", "x", stamp(dirty=True))
 
 
+def test_trailing_blanks_of_padded_columns_are_dropped():
+    body = report.render_body(Block("x", "solve"), "rlv x", "a   \nb\t\n\n", stamp())
+    assert "$ rlv x\na\nb\n```" in body
+
+
 def test_an_output_containing_a_fence_gets_a_longer_fence():
     body = report.render_body(Block("x", "solve"), "rlv x", "```\ninner\n```", stamp())
     assert "````text\n$ rlv x\n```\ninner\n```\n````" in body
