@@ -14,7 +14,9 @@ def test_deterministic_flights_are_identical(capsys):
         rc = main(["sim", "--deterministic", "--t-max", "35", "--json"])
         outs.append(json.loads(capsys.readouterr().out))
         assert rc == 1                                      # 35 s of a ~60 s flight: not landed, exit 1
-    a, b = ({k: v for k, v in o.items() if k not in WALL} for o in outs)
+    # the manifest says how each was made (start time, load): it differs by design, and names the mode
+    assert all(o["manifest"]["guidance"]["mode"] == "deterministic" for o in outs)
+    a, b = ({k: v for k, v in o.items() if k not in WALL + ("manifest",)} for o in outs)
     assert a == b
     assert a["ended_by"] == "time_limit" and a["touchdown_time_s"] is None
     assert a["guidance_updates"] >= 3 and a["final_mode"] == "powered_descent"
