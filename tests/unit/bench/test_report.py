@@ -63,6 +63,11 @@ def test_render_body_carries_the_command_output_and_a_readable_stamp():
     assert "(dirty)" in report.render_body(Block("solve", "solve"), "rlv solve", "x", stamp(dirty=True))
 
 
+def test_trailing_blanks_of_padded_columns_are_dropped():
+    body = report.render_body(Block("x", "solve"), "rlv x", "a   \nb\t\n\n", stamp())
+    assert "$ rlv x\na\nb\n```" in body
+
+
 def test_an_output_containing_a_fence_gets_a_longer_fence():
     body = report.render_body(Block("x", "solve"), "rlv x", "```\ninner\n```", stamp())
     assert "````text\n$ rlv x\n```\ninner\n```\n````" in body
@@ -133,6 +138,7 @@ def test_check_tells_fresh_from_stale_and_unknown(repo):
     assert rep["fresh"] == ["README.md:solve"] and rep["stale"] == []
     assert rep["unknown"] == ["docs/a.md:mystery"]
     assert "cases" in rep["missing"]
+    assert rep["readme_bytes"] == (repo / "README.md").stat().st_size
     (repo / "code.py").write_text("x = 3\n")
     rep = report.check(repo)
     assert rep["fresh"] == [] and rep["stale"][0].startswith("README.md:solve")
