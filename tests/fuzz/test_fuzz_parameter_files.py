@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import signal
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -66,9 +67,11 @@ def _plant(path):
     scen = ft.load(ROOT / "ground_sim/data/replay_default.toml")
     scen["replay"]["plant_file"] = str(path)
     scen["replay"]["commands_file"] = ""
-    sp = path.with_name(path.stem + "_replay.toml")
-    sp.write_text(ft.dumps(scen))
-    return _fly_replay(sp)
+    # the replay scenario that carries this plant file goes to a scratch folder, never beside a shipped file
+    with tempfile.TemporaryDirectory() as scratch:
+        sp = Path(scratch) / (path.stem + "_replay.toml")
+        sp.write_text(ft.dumps(scen))
+        return _fly_replay(sp)
 
 
 def _dispersions(path):
