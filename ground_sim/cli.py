@@ -63,7 +63,7 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
             mod = importlib.import_module(f"ground_sim.commands.{name}")
         except ModuleNotFoundError as exc:
             if exc.name == f"ground_sim.commands.{name}":
-                continue  # not built yet
+                continue  # a command module absent from this install is left out of the parser
             raise
         mod.register(sub)
     return parser

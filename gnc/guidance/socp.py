@@ -5,7 +5,7 @@ the nonnegative orthant and second-order cones ``{(t, w): |w|_2 <= t}``.  :class
 problem structure (case, K, initial attitude fixed or free, slew constraint on or off), the variable vector,
 every constraint row, the cone list and the CSC sparsity pattern of ``A``; it also records where each
 iteration-dependent coefficient sits in ``A.data``, ``b`` and ``c``.  Each SCvx iteration then only writes
-numbers into those preallocated arrays (:func:`assemble_values`, numba) -- no sparse matrix is rebuilt.
+numbers into those preallocated arrays (:func:`write_dynamics`, :func:`write_linearisations`, numba) -- no sparse matrix is rebuilt.
 
 Variables (all scaled, see :mod:`gnc.guidance.scaling`)::
 
