@@ -3,20 +3,18 @@
 Every parameter of the on-board problem lives in a TOML file (``gnc/data/*.toml``).  ``load_*`` reads one into a
 frozen dataclass; a missing, unknown, mistyped or out-of-range field raises :class:`ConfigError` naming the
 file and the dotted field path (``vehicle.engine.isp_s``).  Plant-only (truth) parameters live in
-``ground_sim/data`` and are loaded by ``ground_sim`` with the same machinery (:func:`build`).
+``ground_sim/data`` and are loaded by ``ground_sim`` with the same machinery (:mod:`gnc.params_io`).
 """
 from __future__ import annotations
 
-import dataclasses
-import math
-import tomllib
 import typing
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
 
 import numpy as np
+
+from gnc.params_io import (ConfigError, build, data_path, defaults_disagreeing, load_table, read_toml,
+                           require)
 
 __all__ = [
     "ConfigError", "build", "read_toml", "data_path", "load_table", "require", "defaults_disagreeing",
@@ -28,141 +26,6 @@ __all__ = [
 
 #: most nodes a guidance problem may have (the paper flies K = 30; the SOCP grows as K^2 in memory)
 MAX_NODES = 500
-
-
-class ConfigError(ValueError):
-    """A parameter file is malformed; the message names the file and the field."""
-
-
-# ----------------------------------------------------------------------------------------------- machinery
-def data_path(name: str, package: str = "gnc") -> Path:
-    """Path of a data file shipped with ``package`` (``gnc/data/<name>``)."""
-    return Path(str(resources.files(package) / "data" / name))
-
-
-def read_toml(path: str | Path) -> dict:
-    """The tables of the TOML file ``path``; every failure is a :class:`ConfigError` naming the file (missing,
-    a directory, unreadable, not UTF-8, not TOML -- guarded by ``tests/fuzz/test_fuzz_parameter_files.py``)."""
-    path = Path(path)
-    if path.is_dir():
-        raise ConfigError(f"{path}: is a directory, not a parameter file")
-    if not path.is_file():
-        raise ConfigError(f"parameter file not found: {path}")
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the parameter file ({exc.strerror or exc})") from None
-    except RecursionError:
-        raise ConfigError(f"{path}: not valid TOML: nested too deeply") from None
-
-
-def _coerce(value: Any, tp: Any, where: str):
-    origin = typing.get_origin(tp)
-    if dataclasses.is_dataclass(tp):
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"{where}: expected a table, got {type(value).__name__}")
-        return build(tp, value, where)
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise ConfigError(f"{where}: must be finite, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: expected an integer, got {value!r}")
-        return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true/false, got {value!r}")
-        return value
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
-        return value
-    if origin is tuple:
-        args = typing.get_args(tp)
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where}: expected an array, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(v, args[0], f"{where}[{i}]") for i, v in enumerate(value))
-        if len(value) != len(args):
-            raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
-        return tuple(_coerce(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
-    if origin is typing.Union:  # Optional[X]
-        args = [a for a in typing.get_args(tp) if a is not type(None)]
-        if value is None:
-            return None
-        return _coerce(value, args[0], where)
-    raise TypeError(f"unsupported field type {tp!r} at {where}")
-
-
-def build(cls, table: Mapping[str, Any], where: str = ""):
-    """Build dataclass ``cls`` from a TOML table, checking names and types; then run its ``validate``."""
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"{where or cls.__name__}: expected a table, got {type(table).__name__}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = set(table) - set(fields)
-    if unknown:
-        raise ConfigError(f"{where or cls.__name__}: unknown field(s) {sorted(unknown)}; "
-                          f"expected {sorted(fields)}")
-    kwargs = {}
-    for name, f in fields.items():
-        path = f"{where}.{name}" if where else name
-        if name in table:
-            kwargs[name] = _coerce(table[name], hints[name], path)
-        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            raise ConfigError(f"{path}: missing required field")
-    obj = cls(**kwargs)
-    check = getattr(obj, "validate", None)
-    if check is not None:
-        try:
-            check()
-        except ConfigError as exc:
-            raise ConfigError(f"{where + ': ' if where else ''}{exc}") from None
-    return obj
-
-
-def load_table(cls, path, section: str, extra_ok=()):
-    """Load top-level table ``[section]`` of the TOML file ``path`` into dataclass ``cls`` (validated; errors
-    name the file and the dotted field; a top-level table other than ``section`` and ``extra_ok`` is an error)."""
-    raw = read_toml(path)
-    if section not in raw:
-        raise ConfigError(f"{path}: missing top-level table [{section}]")
-    extra = set(raw) - {section} - set(extra_ok)
-    if extra:
-        raise ConfigError(f"{path}: unknown top-level table(s) {sorted(extra)}")
-    try:
-        return build(cls, raw[section], section)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-
-
-def require(cond: bool, msg: str) -> None:
-    """Raise :class:`ConfigError` with ``msg`` (``"field: what is wrong"``) unless ``cond``: the one check
-    helper of every ``validate`` in the project.
-
-    Parameters
-    ----------
-    cond : the condition that must hold
-    msg : the error message, starting with the field's name
-
-    Raises
-    ------
-    ConfigError
-    """
-    if not cond:
-        raise ConfigError(msg)
-
-
-_require = require
 
 
 # ----------------------------------------------------------------------------------------------- vehicle
@@ -178,12 +41,12 @@ class MassProps:
     j_normal_dry_kg_m2: float
 
     def validate(self):
-        _require(self.dry_mass_kg > 0, "dry_mass_kg: must be > 0")
-        _require(self.wet_mass_kg > self.dry_mass_kg,
+        require(self.dry_mass_kg > 0, "dry_mass_kg: must be > 0")
+        require(self.wet_mass_kg > self.dry_mass_kg,
                  f"wet_mass_kg: must exceed dry_mass_kg ({self.wet_mass_kg} <= {self.dry_mass_kg})")
         for n in ("j_axial_wet_kg_m2", "j_normal_wet_kg_m2", "j_axial_dry_kg_m2", "j_normal_dry_kg_m2"):
-            _require(getattr(self, n) > 0, f"{n}: must be > 0")
-        _require(self.x_cg_wet_m > 0 and self.x_cg_dry_m > 0, "x_cg_*_m: CG must lie above the gimbal (> 0)")
+            require(getattr(self, n) > 0, f"{n}: must be > 0")
+        require(self.x_cg_wet_m > 0 and self.x_cg_dry_m > 0, "x_cg_*_m: CG must lie above the gimbal (> 0)")
 
 
 @dataclass(frozen=True)
@@ -199,14 +62,14 @@ class Engine:
     thrust_vac_min_n: float = 0.0
 
     def validate(self):
-        _require(self.isp_s > 0, "isp_s: must be > 0")
-        _require(0 <= self.thrust_vac_min_n < self.thrust_max_n,
+        require(self.isp_s > 0, "isp_s: must be > 0")
+        require(0 <= self.thrust_vac_min_n < self.thrust_max_n,
                  "thrust_vac_min_n: must satisfy 0 <= T_vac_min < thrust_max_n")
-        _require(self.thrust_max_n > 0, "thrust_max_n: must be > 0")
-        _require(0 <= self.thrust_min_n < self.thrust_max_n, "thrust_min_n: must satisfy 0 <= T_min < T_max")
-        _require(0 < self.gimbal_max_deg < 90, "gimbal_max_deg: must be in (0, 90)")
-        _require(self.nozzle_exit_area_m2 >= 0, "nozzle_exit_area_m2: must be >= 0")
-        _require(self.thrust_slew_max_n_s >= 0, "thrust_slew_max_n_s: must be >= 0")
+        require(self.thrust_max_n > 0, "thrust_max_n: must be > 0")
+        require(0 <= self.thrust_min_n < self.thrust_max_n, "thrust_min_n: must satisfy 0 <= T_min < T_max")
+        require(0 < self.gimbal_max_deg < 90, "gimbal_max_deg: must be in (0, 90)")
+        require(self.nozzle_exit_area_m2 >= 0, "nozzle_exit_area_m2: must be >= 0")
+        require(self.thrust_slew_max_n_s >= 0, "thrust_slew_max_n_s: must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -217,7 +80,7 @@ class Geometry:
 
     def validate(self):
         for n in ("length_m", "diameter_m", "reference_area_m2"):
-            _require(getattr(self, n) > 0, f"{n}: must be > 0")
+            require(getattr(self, n) > 0, f"{n}: must be > 0")
 
 
 @dataclass(frozen=True)
@@ -227,7 +90,7 @@ class Aero:
     drag_table: str = "aero/booster_aero.npz"   # Eq. 31 source (same data as the plant's tables)
 
     def validate(self):
-        _require(self.c_ax >= 0, "c_ax: must be >= 0")
+        require(self.c_ax >= 0, "c_ax: must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -236,8 +99,8 @@ class Limits:
     omega_max_deg_s: float
 
     def validate(self):
-        _require(0 < self.tilt_max_deg <= 90, "tilt_max_deg: must be in (0, 90]")
-        _require(self.omega_max_deg_s > 0, "omega_max_deg_s: must be > 0")
+        require(0 < self.tilt_max_deg <= 90, "tilt_max_deg: must be in (0, 90]")
+        require(self.omega_max_deg_s > 0, "omega_max_deg_s: must be > 0")
 
 
 @dataclass(frozen=True)
@@ -250,7 +113,7 @@ class Vehicle:
     limits: Limits
 
     def validate(self):
-        _require(self.mass.x_cg_wet_m < self.geometry.length_m, "mass.x_cg_wet_m: CG beyond vehicle length")
+        require(self.mass.x_cg_wet_m < self.geometry.length_m, "mass.x_cg_wet_m: CG beyond vehicle length")
 
 
 # ----------------------------------------------------------------------------------------------- environment
@@ -266,13 +129,13 @@ class Environment:
     back_pressure: bool = True        # A_e * P_amb term of Eq. 1
 
     def validate(self):
-        _require(self.g0_m_s2 > 0, "g0_m_s2: must be > 0")
-        _require(self.earth_radius_m > 0, "earth_radius_m: must be > 0")
-        _require(self.gravity in ("inverse_square", "constant"),
+        require(self.g0_m_s2 > 0, "g0_m_s2: must be > 0")
+        require(self.earth_radius_m > 0, "earth_radius_m: must be > 0")
+        require(self.gravity in ("inverse_square", "constant"),
                  f"gravity: unknown model {self.gravity!r} (expected 'inverse_square' or 'constant')")
-        _require(self.atmosphere in ("us76", "exponential", "none"),
+        require(self.atmosphere in ("us76", "exponential", "none"),
                  f"atmosphere: unknown model {self.atmosphere!r} (expected 'us76', 'exponential' or 'none')")
-        _require(self.rho0_kg_m3 >= 0 and self.p0_pa >= 0 and self.scale_height_m > 0,
+        require(self.rho0_kg_m3 >= 0 and self.p0_pa >= 0 and self.scale_height_m > 0,
                  "exponential atmosphere: rho0, p0 >= 0 and scale_height_m > 0 required")
 
     @property
@@ -292,7 +155,7 @@ class BoundaryState:
     def validate(self):
         if self.q_BI is not None:
             n = float(np.linalg.norm(self.q_BI))
-            _require(abs(n - 1.0) < 1e-6, f"q_BI: must be a unit quaternion (norm {n:.6g})")
+            require(abs(n - 1.0) < 1e-6, f"q_BI: must be a unit quaternion (norm {n:.6g})")
 
 
 @dataclass(frozen=True)
@@ -307,13 +170,13 @@ class Scenario:
     final_thrust_axial: bool = False   # zero gimbal at the last node (Szmuk & Acikmese 2018)
 
     def validate(self):
-        _require(self.initial.mass_kg is not None, "initial.mass_kg: required")
-        _require(self.initial.mass_kg > 0, "initial.mass_kg: must be > 0")
-        _require(self.final.q_BI is not None, "final.q_BI: required (Table 2 fixes the final attitude)")
-        _require(0 <= self.glide_slope_deg < 90, "glide_slope_deg: must be in [0, 90)")
-        _require(0 < self.alpha_max_deg < 180, "alpha_max_deg: must be in (0, 180)")
-        _require(self.q_max_pa > 0, "q_max_pa: must be > 0")
-        _require(self.tof_guess_s > 0, "tof_guess_s: must be > 0")
+        require(self.initial.mass_kg is not None, "initial.mass_kg: required")
+        require(self.initial.mass_kg > 0, "initial.mass_kg: must be > 0")
+        require(self.final.q_BI is not None, "final.q_BI: required (Table 2 fixes the final attitude)")
+        require(0 <= self.glide_slope_deg < 90, "glide_slope_deg: must be in [0, 90)")
+        require(0 < self.alpha_max_deg < 180, "alpha_max_deg: must be in (0, 180)")
+        require(self.q_max_pa > 0, "q_max_pa: must be > 0")
+        require(self.tof_guess_s > 0, "tof_guess_s: must be > 0")
 
 
 # ----------------------------------------------------------------------------------------------- guidance
@@ -324,7 +187,7 @@ class Weights:
     w_delta_sigma: float
 
     def validate(self):
-        _require(self.w_nu > 0 and self.w_delta > 0 and self.w_delta_sigma > 0, "weights must be > 0")
+        require(self.w_nu > 0 and self.w_delta > 0 and self.w_delta_sigma > 0, "weights must be > 0")
 
 
 ALGORITHMS = ("ptr", "paper")
@@ -389,28 +252,28 @@ class Guidance:
     throttle_floor: bool = False
 
     def validate(self):
-        _require(3 <= self.nodes <= MAX_NODES, f"nodes: K must be >= 3 and <= {MAX_NODES} (got {self.nodes})")
-        _require(self.max_iterations >= 1, "max_iterations: must be >= 1")
-        _require(self.time_budget_s > 0, "time_budget_s: must be > 0")
-        _require(self.tol_virtual > 0 and self.tol_step > 0 and self.tol_sigma > 0, "tolerances must be > 0")
-        _require(0 < self.trust_radius_min <= self.trust_radius_init <= self.trust_radius_max,
+        require(3 <= self.nodes <= MAX_NODES, f"nodes: K must be >= 3 and <= {MAX_NODES} (got {self.nodes})")
+        require(self.max_iterations >= 1, "max_iterations: must be >= 1")
+        require(self.time_budget_s > 0, "time_budget_s: must be > 0")
+        require(self.tol_virtual > 0 and self.tol_step > 0 and self.tol_sigma > 0, "tolerances must be > 0")
+        require(0 < self.trust_radius_min <= self.trust_radius_init <= self.trust_radius_max,
                  "trust radii: need 0 < min <= init <= max")
-        _require(self.trust_radius_min <= self.trust_radius_warm <= self.trust_radius_max,
+        require(self.trust_radius_min <= self.trust_radius_warm <= self.trust_radius_max,
                  "trust_radius_warm: need min <= warm <= max")
-        _require(self.rho_reject <= self.rho_shrink < self.rho_grow <= 1.0,
+        require(self.rho_reject <= self.rho_shrink < self.rho_grow <= 1.0,
                  "ratio thresholds: need rho_reject <= rho_shrink < rho_grow <= 1")
-        _require(0 < self.sigma_min_s < self.sigma_max_s, "sigma bounds: need 0 < sigma_min_s < sigma_max_s")
-        _require(self.algorithm in ALGORITHMS,
+        require(0 < self.sigma_min_s < self.sigma_max_s, "sigma bounds: need 0 < sigma_min_s < sigma_max_s")
+        require(self.algorithm in ALGORITHMS,
                  f"algorithm: unknown SCP algorithm {self.algorithm!r} (expected one of {', '.join(ALGORITHMS)})")
-        _require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
+        require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
                  and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
                  "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")
-        _require(self.ptr_weight_factor >= 1.0 and 0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
+        require(self.ptr_weight_factor >= 1.0 and 0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
                  "ptr: need ptr_weight_factor >= 1 and 0 < ptr_fidelity_relax <= ptr_fidelity_max")
-        _require(self.stc_latch_after >= 0 and 0 <= self.stc_trigger_margin < 1,
+        require(self.stc_latch_after >= 0 and 0 <= self.stc_trigger_margin < 1,
                  "stc_latch_after must be >= 0 and stc_trigger_margin in [0, 1)")
-        _require(self.integration_substeps >= 1, "integration_substeps: must be >= 1")
-        _require(self.solver_method in ("qdldl", "faer"),
+        require(self.integration_substeps >= 1, "integration_substeps: must be >= 1")
+        require(self.solver_method in ("qdldl", "faer"),
                  f"solver_method: unknown Clarabel method {self.solver_method!r} (expected 'qdldl' or 'faer')")
 
     def weights(self, index: int) -> Weights:
@@ -434,40 +297,3 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
 
 def load_guidance(path: str | Path | None = None) -> Guidance:
     return load_table(Guidance, path or data_path("guidance.toml"), "guidance")
-
-
-def defaults_disagreeing(cls, table: Mapping[str, Any], where: str = "") -> list[str]:
-    """Where the dataclass ``cls`` (nested dataclasses included) and a TOML table give a parameter two values:
-    ``"path: default D, file F"`` for every field with a default that differs from the table's value, and
-    ``"path: required but absent"`` for a required field the table lacks.  Empty: one source of truth.
-
-    Parameters
-    ----------
-    cls : a (frozen) dataclass of parameters
-    table : the TOML table it is read from
-    where : dotted prefix of the reported paths
-
-    Returns
-    -------
-    list of str, one line per disagreement
-    """
-    out = []
-    hints = typing.get_type_hints(cls)
-    for f in dataclasses.fields(cls):
-        path = f"{where}.{f.name}" if where else f.name
-        t = hints[f.name]
-        if dataclasses.is_dataclass(t):
-            out += defaults_disagreeing(t, table.get(f.name, {}), path)
-            continue
-        has_default = f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
-        if f.name not in table:
-            if not has_default:
-                out.append(f"{path}: required but absent")
-            continue
-        if not has_default:
-            continue
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-        value = _coerce(table[f.name], t, path)
-        if value != default:
-            out.append(f"{path}: default {default!r}, file {value!r}")
-    return out
