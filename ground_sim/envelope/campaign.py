@@ -12,9 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-import signal
 import sys
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +24,7 @@ from ground_sim.envelope.runner import FLY_FUNCTION, SOLVE_FUNCTION, EnvelopeInp
 from ground_sim.montecarlo.campaign import code_version
 from ground_sim.montecarlo.executors import check_scheduler, make_executor
 from ground_sim.montecarlo.store import CampaignStore, atomic_write_text, write_table
+from ground_sim.montecarlo.interrupts import sigterm_as_interrupt
 from ground_sim.montecarlo.worker import RunTimeout, execute_run
 
 __all__ = ["EnvelopeSpec", "EnvelopeResult", "run_envelope", "DEFAULT_CASES", "FORMAT"]
@@ -178,44 +177,40 @@ def run_envelope(spec: EnvelopeSpec, out_dir: str | Path, *, workers: int | None
     t0 = time.monotonic()
     desc = "none (nothing to run)"
     store.open_journal()
-    old_term = None
-    if threading.current_thread() is threading.main_thread():
-        def on_term(signum, frame):     # SIGTERM (batch schedulers, kill): the same clean stop as Ctrl-C
-            raise KeyboardInterrupt
-        old_term = signal.signal(signal.SIGTERM, on_term)
-    try:
-        if todo:
-            ex = make_executor(workers, scheduler, hard_timeout_s=spec.timeout_s + max(2.0, 0.25 * spec.timeout_s))
-            desc = ex.describe()
-            if progress is not None:
-                progress.write(f"envelope: {len(todo)} point(s) to do ({total - len(todo)} already recorded) on "
-                               f"{desc}\n")
-            futures = {}
-            try:
-                for inp in todo:
-                    futures[ex.submit(execute_run, spec.run_function, inp, spec.timeout_s)] = inp
-                for f in ex.as_completed(futures):
-                    inp = futures[f]
-                    try:
-                        outcome = f.result()
-                    except (Exception, RunTimeout) as exc:   # noqa: BLE001 -- infrastructure failure of one point
-                        outcome = _failure(exc)
-                    row = _row(inp, outcome)
-                    store.append(row)
-                    prog.add(row)
-            except KeyboardInterrupt:
-                interrupted = True
+    with sigterm_as_interrupt():
+        try:
+            if todo:
+                ex = make_executor(workers, scheduler,
+                                   hard_timeout_s=spec.timeout_s + max(2.0, 0.25 * spec.timeout_s))
+                desc = ex.describe()
                 if progress is not None:
-                    progress.write("envelope: interrupted -- finished points are recorded; continue with --resume\n")
-            finally:
-                for f in futures:
-                    if not f.done():
-                        f.cancel()
-                ex.close()
-    finally:
-        store.close()
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
+                    progress.write(f"envelope: {len(todo)} point(s) to do ({total - len(todo)} already recorded) on "
+                                   f"{desc}\n")
+                futures = {}
+                try:
+                    for inp in todo:
+                        futures[ex.submit(execute_run, spec.run_function, inp, spec.timeout_s)] = inp
+                    for f in ex.as_completed(futures):
+                        inp = futures[f]
+                        try:
+                            outcome = f.result()
+                        except (Exception, RunTimeout) as exc:   # noqa: BLE001 -- infra failure of one point
+                            outcome = _failure(exc)
+                        row = _row(inp, outcome)
+                        store.append(row)
+                        prog.add(row)
+                except KeyboardInterrupt:
+                    interrupted = True
+                    if progress is not None:
+                        progress.write("envelope: interrupted -- finished points are recorded; continue with "
+                                       "--resume\n")
+                finally:
+                    for f in futures:
+                        if not f.done():
+                            f.cancel()
+                    ex.close()
+        finally:
+            store.close()
     rows = sorted(store.read_journal().values(), key=lambda r: r["index"])
     if rows:
         write_table(out / "points", rows, fmt="csv")

@@ -10,9 +10,7 @@ import dataclasses
 import datetime
 import json
 import math
-import signal
 import sys
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +24,7 @@ from ground_sim.montecarlo.executors import Executor, check_scheduler, make_exec
 from ground_sim.montecarlo.runners import resolve_run_function, run_function_name
 from ground_sim.montecarlo.store import FIRST_COLUMNS, CampaignStore, atomic_write_text
 from ground_sim.montecarlo.summary import evaluate, plot_campaign, summarize
+from ground_sim.montecarlo.interrupts import sigterm_as_interrupt
 from ground_sim.montecarlo.worker import RunTimeout, execute_run
 
 __all__ = ["CampaignSpec", "CampaignResult", "CampaignRun", "run_campaign", "load_campaign_run", "spec_from_manifest",
@@ -291,56 +290,50 @@ def _run_locked(spec, out, store, tmp, workers, scheduler, executor, resume, pro
     desc = "none (nothing to run)"
     table_path = None
     store.open_journal()
-    old_term = None
-    if threading.current_thread() is threading.main_thread():
-        def on_term(signum, frame):     # SIGTERM (batch schedulers, kill): the same clean stop as Ctrl-C
-            raise KeyboardInterrupt
-        old_term = signal.signal(signal.SIGTERM, on_term)
-    try:
-        if todo:
-            if own:
-                executor = make_executor(workers, scheduler, hard_timeout_s=spec.timeout_s
-                                         + HARD_TIMEOUT_GRACE(spec.timeout_s), dask_processes=dask_processes)
-            desc = executor.describe()
-            if progress is not None:
-                progress.write(f"montecarlo: {len(todo)} run(s) to do ({already} already recorded) on {desc}; "
-                               f"run function {spec.run_function}\n")
-                progress.flush()
-            futures = {}
-            try:
-                for i in todo:
-                    inputs = spec.inputs(i)
-                    futures[executor.submit(execute_run, spec.run_function, inputs, spec.timeout_s)] = inputs
-                since = 0
-                for f in executor.as_completed(futures):
-                    inputs = futures[f]
-                    try:
-                        outcome = f.result()
-                    except (Exception, RunTimeout) as exc:   # noqa: BLE001 -- infrastructure failures of one run
-                        outcome = _failure_outcome(exc)
-                    row = journal_row(inputs, outcome)
-                    store.append(row)
-                    journal[inputs.index] = row
-                    prog.add(row, evaluate(row, spec.file.criteria)[0])
-                    since += 1
-                    if since >= checkpoint_every:
-                        table_path = store.write_table(table_rows(journal, spec))
-                        since = 0
-            except KeyboardInterrupt:
-                interrupted = True
+    with sigterm_as_interrupt():
+        try:
+            if todo:
+                if own:
+                    executor = make_executor(workers, scheduler, hard_timeout_s=spec.timeout_s
+                                             + HARD_TIMEOUT_GRACE(spec.timeout_s), dask_processes=dask_processes)
+                desc = executor.describe()
                 if progress is not None:
-                    progress.write("montecarlo: interrupted -- every finished run is recorded; continue with "
-                                   "--resume\n")
-            finally:
-                for f in futures:
-                    if not f.done():
-                        f.cancel()
-                if own and executor is not None:
-                    executor.close()
-    finally:
-        store.close()
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
+                    progress.write(f"montecarlo: {len(todo)} run(s) to do ({already} already recorded) on {desc}; "
+                                   f"run function {spec.run_function}\n")
+                    progress.flush()
+                futures = {}
+                try:
+                    for i in todo:
+                        inputs = spec.inputs(i)
+                        futures[executor.submit(execute_run, spec.run_function, inputs, spec.timeout_s)] = inputs
+                    since = 0
+                    for f in executor.as_completed(futures):
+                        inputs = futures[f]
+                        try:
+                            outcome = f.result()
+                        except (Exception, RunTimeout) as exc:   # noqa: BLE001 -- infra failures of one run
+                            outcome = _failure_outcome(exc)
+                        row = journal_row(inputs, outcome)
+                        store.append(row)
+                        journal[inputs.index] = row
+                        prog.add(row, evaluate(row, spec.file.criteria)[0])
+                        since += 1
+                        if since >= checkpoint_every:
+                            table_path = store.write_table(table_rows(journal, spec))
+                            since = 0
+                except KeyboardInterrupt:
+                    interrupted = True
+                    if progress is not None:
+                        progress.write("montecarlo: interrupted -- every finished run is recorded; continue with "
+                                       "--resume\n")
+                finally:
+                    for f in futures:
+                        if not f.done():
+                            f.cancel()
+                    if own and executor is not None:
+                        executor.close()
+        finally:
+            store.close()
     wall = time.monotonic() - t_start
     journal = store.read_journal()      # the journal on disk is the truth (an interrupt may hit between the
     rows = table_rows(journal, spec)    # fsync'd append and the in-memory bookkeeping)
