@@ -21,8 +21,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["FORMAT", "KEY_PACKAGES", "jsonable", "project_version", "git_state", "package_versions",
-           "machine", "build_manifest", "write_manifest", "version_line", "ROOT"]
+__all__ = ["FORMAT", "KEY_PACKAGES", "jsonable", "project_version", "git_state", "read_git_state",
+           "package_versions", "machine", "build_manifest", "write_manifest", "version_line", "ROOT"]
 
 FORMAT = "rlv-manifest/1"
 #: packages whose versions change numbers (solver, kernels) or artefacts (plots, tables)
@@ -70,15 +70,32 @@ def project_version() -> str:
 @functools.lru_cache(maxsize=1)
 def git_state() -> dict:
     """``{"commit": sha, "dirty": bool}`` of the source tree, or ``{"commit": None, "dirty": None}`` when it is
-    not a git checkout (an installed wheel) or git is missing."""
-    none = {"commit": None, "dirty": None}
+    not a git checkout (an installed wheel) or git is missing (read once a process: :func:`read_git_state`)."""
     if not (ROOT / ".git").exists():
-        return none
+        return {"commit": None, "dirty": None}
+    return read_git_state()
+
+
+def read_git_state(root: Path = ROOT) -> dict:
+    """Ask ``git`` now (uncached) for the commit and dirtiness of the checkout at ``root``.
+
+    Parameters
+    ----------
+    root : Path
+        Folder inside the checkout (default: the source tree).
+
+    Returns
+    -------
+    dict
+        ``{"commit": sha, "dirty": bool}``; ``"dirty"`` is None when ``git status`` fails, and both are None
+        when ``root`` is not a git checkout or git is missing.
+    """
+    none = {"commit": None, "dirty": None}
     try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=10)
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
         if head.returncode != 0:
             return none
-        st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+        st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
                             capture_output=True, text=True, timeout=10)
         return {"commit": head.stdout.strip(), "dirty": bool(st.stdout.strip()) if st.returncode == 0 else None}
     except (OSError, subprocess.SubprocessError):

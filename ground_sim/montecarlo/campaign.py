@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TextIO
 
 from gnc.config import ConfigError
+from ground_sim.manifest import read_git_state
 from ground_sim.montecarlo.dispersions import (CampaignFile, RunInputs, draw_run_inputs, load_campaign_file,
                                                parse_campaign_table)
 from ground_sim.montecarlo.checks import check_case, check_trusted
@@ -82,18 +83,20 @@ class CampaignSpec:
 
 
 def code_version() -> str | None:
-    """``git`` commit of the source tree (``+dirty`` with uncommitted changes), or None outside a checkout."""
-    import subprocess
-    root = Path(__file__).resolve().parents[2]
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
-        if head.returncode != 0:
-            return None
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                               capture_output=True, text=True, timeout=10)
-        return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
+    """``git`` commit of the source tree (``+dirty`` with uncommitted changes), or None outside a checkout.
+
+    Asked anew at each call (:func:`ground_sim.manifest.read_git_state`): a re-fly compares it with the
+    campaign's recorded one.
+
+    Returns
+    -------
+    str or None
+        ``sha`` or ``sha+dirty``.
+    """
+    g = read_git_state(Path(__file__).resolve().parents[2])
+    if g["commit"] is None:
         return None
+    return g["commit"] + ("+dirty" if g["dirty"] else "")
 
 
 def spec_from_manifest(m: dict, trust: bool = False, where="campaign", **override) -> CampaignSpec:
