@@ -148,30 +148,25 @@ def _manifest_command(man: Path) -> str | None:
 
 
 # ---------------------------------------------------------------------------------------------- argparse types
-def _number(text: str, kind, what: str):
+def _number(text: str, kind, what: str, ok=None):
+    """``kind(text)``, finite, and ``ok(value)`` when given; else ``ArgumentTypeError("expected {what}, ...")``."""
     try:
         v = kind(text)
     except (TypeError, ValueError):
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-    if isinstance(v, float) and not math.isfinite(v):
+    if (isinstance(v, float) and not math.isfinite(v)) or (ok is not None and not ok(v)):
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
     return v
 
 
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
-    v = _number(text, int, "an integer >= 1")
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return v
+    return _number(text, int, "an integer >= 1", lambda v: v >= 1)
 
 
 def nonneg_int(text: str) -> int:
     """argparse type: an integer >= 0."""
-    v = _number(text, int, "an integer >= 0")
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return v
+    return _number(text, int, "an integer >= 0", lambda v: v >= 0)
 
 
 def finite_float(text: str) -> float:
@@ -181,15 +176,9 @@ def finite_float(text: str) -> float:
 
 def positive_float(text: str) -> float:
     """argparse type: a finite number > 0."""
-    v = _number(text, float, "a finite number > 0")
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return v
+    return _number(text, float, "a finite number > 0", lambda v: v > 0)
 
 
 def nonneg_float(text: str) -> float:
     """argparse type: a finite number >= 0."""
-    v = _number(text, float, "a finite number >= 0")
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
-    return v
+    return _number(text, float, "a finite number >= 0", lambda v: v >= 0)
