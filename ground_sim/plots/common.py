@@ -13,7 +13,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-__all__ = ["new_figure", "save", "limit_lines", "mark_modes", "integer_counts", "MODE_COLOURS", "LIMIT_STYLE"]
+__all__ = ["new_figure", "save", "limit_lines", "mark_modes", "integer_counts", "grid_and_legend", "MODE_COLOURS",
+           "LIMIT_STYLE"]
 
 #: one colour per flight-software mode label (flight_sw.modes.Mode.label)
 MODE_COLOURS = {"entry": "tab:gray", "powered_descent": "tab:blue", "terminal": "tab:purple",
@@ -78,3 +79,19 @@ def mark_modes(ax, transitions, *, text: bool = True) -> None:
 def integer_counts(ax) -> None:
     """Count axes show whole numbers only (a histogram of runs has no 2.5 runs)."""
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+
+
+def grid_and_legend(axes, **legend_kw) -> None:
+    """A light grid and a legend (``fontsize`` 7 unless ``legend_kw`` says otherwise) on each of ``axes``.
+
+    Parameters
+    ----------
+    axes : iterable of matplotlib Axes
+        The panels of one figure.
+    **legend_kw
+        Passed to ``Axes.legend``.
+    """
+    legend_kw.setdefault("fontsize", 7)
+    for a in axes:
+        a.grid(True, alpha=0.3)
+        a.legend(**legend_kw)

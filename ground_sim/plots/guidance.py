@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from gnc.models.dynamics import I_Q, I_R, I_W
-from ground_sim.plots.common import limit_lines, new_figure, save
+from ground_sim.plots.common import grid_and_legend, limit_lines, new_figure, save
 
 __all__ = ["tilt_angle_deg", "gimbal_angle_deg", "solution_figures", "plot_guidance_solution", "cases_figures",
            "plot_cases", "SOLUTION_PLOTS"]
@@ -79,9 +79,7 @@ def solution_figures(res, problem=None) -> dict:
     ax[1].plot(t, gimbal_angle_deg(res.U), "o-", ms=3, label="angle of T_B from x_B")
     limit_lines(ax[1], b["gimbal"], f"gimbal limit {b['gimbal']:g} deg (Eq. 11)")
     ax[1].set(xlabel="t [s]", ylabel="gimbal angle [deg]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=7)
+    grid_and_legend(ax)
     figs["thrust"] = fig
 
     fig, ax = new_figure(2, 1, figsize=(7, 6), sharex=True)
@@ -91,9 +89,7 @@ def solution_figures(res, problem=None) -> dict:
     ax[1].plot(t, np.degrees(np.linalg.norm(res.X[:, I_W:I_W + 3], axis=1)), "o-", ms=3, label="|omega_B|")
     limit_lines(ax[1], b["omega"], f"rate limit {b['omega']:g} deg/s (Eq. 8)")
     ax[1].set(xlabel="t [s]", ylabel="|omega_B| [deg/s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=7)
+    grid_and_legend(ax)
     figs["tilt"] = fig
 
     r = res.X[:, I_R:I_R + 3]
@@ -173,9 +169,7 @@ def cases_figures(rows: list[dict], results: dict) -> dict:
     limit_lines(axs[1], b["tilt"], f"tilt limit {b['tilt']:g} deg")
     axs[0].set(xlabel="t [s]", ylabel="|T| [kN]", title="thrust profiles (cf. Figs. 4, 6a)")
     axs[1].set(xlabel="t [s]", ylabel="tilt from vertical [deg]", title="tilt ('pitch') profiles (cf. Fig. 6b)")
-    for a in axs:
-        a.grid(True, alpha=0.3)
-        a.legend(fontsize=6)
+    grid_and_legend(axs, fontsize=6)
     figs["profiles"] = fig
     return figs
 
