@@ -77,28 +77,29 @@ def test_out_is_checked_before_the_work(tmp_path, monkeypatch, capsys):
     assert len(err) == 2 and all(line.startswith("rlv solve: error: --out ") for line in err)
 
 
+def _folder(path, manifest, files):
+    """``path`` made, holding ``manifest.json`` (unless ``manifest`` is None) and ``files`` (name -> text)."""
+    path.mkdir(parents=True, exist_ok=True)
+    if manifest is not None:
+        (path / "manifest.json").write_text(json.dumps(manifest))
+    for name, text in files.items():
+        (path / name).write_text(text)
+    return path
+
+
 def test_prepare_out_rules(tmp_path):
     new = prepare_out(tmp_path / "a" / "b", "solve")
     assert new.is_dir()
-    (new / "manifest.json").write_text(json.dumps({"command": "rlv solve"}))
-    (new / "trajectory.csv").write_text("t\n")
+    _folder(new, {"command": "rlv solve"}, {"trajectory.csv": "t\n"})
     assert prepare_out(new, "solve") == new                      # the same command's output: re-used
     with pytest.raises(ConfigError, match="holds the output of `rlv solve`"):
         prepare_out(new, "sim")
-    hil = tmp_path / "hil"
-    hil.mkdir()
-    (hil / "manifest.json").write_text(json.dumps({"command": "rlv hil run"}))
-    (hil / "fsw_summary.json").write_text("{}")
+    hil = _folder(tmp_path / "hil", {"command": "rlv hil run"}, {"fsw_summary.json": "{}"})
     assert prepare_out(hil, "hil fsw") == hil                    # a HIL node writes into its run's folder
-    foreign = tmp_path / "home"
-    foreign.mkdir()
-    (foreign / "thesis.tex").write_text("...")
+    foreign = _folder(tmp_path / "home", None, {"thesis.tex": "..."})
     with pytest.raises(ConfigError, match="not an rlv output folder"):
         prepare_out(foreign, "solve")
-    campaign = tmp_path / "mc"
-    campaign.mkdir()
-    (campaign / "manifest.json").write_text(json.dumps({"format": "rlv-montecarlo/1"}))
-    (campaign / "runs.jsonl").write_text("")
+    campaign = _folder(tmp_path / "mc", {"format": "rlv-montecarlo/1"}, {"runs.jsonl": ""})
     assert prepare_out(campaign, "montecarlo") == campaign
 
 
