@@ -5,8 +5,9 @@ import os
 import platform
 import subprocess
 import sys
-from importlib import metadata
 from pathlib import Path
+
+from ground_sim.manifest import package_versions
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ("numpy", "scipy", "clarabel", "numba", "llvmlite", "cvxpy", "ecos", "matplotlib")
@@ -23,13 +24,8 @@ def cpu_model() -> str:
 
 
 def versions() -> dict:
-    out = {}
-    for p in PACKAGES:
-        try:
-            out[p] = metadata.version(p)
-        except metadata.PackageNotFoundError:
-            out[p] = None
-    return out
+    """Installed versions of the benchmarked packages (``None``: not installed)."""
+    return package_versions(PACKAGES)
 
 
 def describe() -> dict:
