@@ -7,20 +7,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ground_sim.manifest import package_versions
+from ground_sim.manifest import cpu_model, package_versions
+
+__all__ = ["REPO", "PACKAGES", "cpu_model", "versions", "describe", "git_info"]
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ("numpy", "scipy", "clarabel", "numba", "llvmlite", "cvxpy", "ecos", "matplotlib")
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def versions() -> dict:

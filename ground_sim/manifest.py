@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 __all__ = ["FORMAT", "KEY_PACKAGES", "jsonable", "project_version", "git_state", "read_git_state",
-           "package_versions", "machine", "build_manifest", "write_manifest", "version_line", "ROOT"]
+           "package_versions", "cpu_model", "machine", "build_manifest", "write_manifest", "version_line", "ROOT"]
 
 FORMAT = "rlv-manifest/1"
 #: packages whose versions change numbers (solver, kernels) or artefacts (plots, tables)
@@ -115,7 +115,14 @@ def package_versions(names=KEY_PACKAGES) -> dict:
 
 
 @functools.lru_cache(maxsize=1)
-def _cpu_model() -> str:
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; else what :mod:`platform` knows), read once a process.
+
+    Returns
+    -------
+    str
+        e.g. ``"AMD EPYC 7B13"``.
+    """
     try:
         for line in Path("/proc/cpuinfo").read_text(errors="replace").splitlines():
             if line.lower().startswith("model name"):
@@ -135,7 +142,7 @@ def machine() -> dict:
         load = [round(v, 2) for v in os.getloadavg()]
     except (AttributeError, OSError):   # pragma: no cover
         load = None
-    return {"host": platform.node(), "os": platform.platform(), "arch": platform.machine(), "cpu_model": _cpu_model(),
+    return {"host": platform.node(), "os": platform.platform(), "arch": platform.machine(), "cpu_model": cpu_model(),
             "cores": os.cpu_count(), "cores_usable": usable, "load_average": load}
 
 
