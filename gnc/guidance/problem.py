@@ -29,6 +29,19 @@ from gnc.models.atmosphere import atmosphere_state
 from gnc.models.dynamics import I_M, I_Q, I_R, I_V, I_W, NU, NX, P_AE, P_ATM, P_HSCALE, P_P0, P_RHO0, pack_params
 
 
+
+def check_initial_mass(vehicle: config.Vehicle, scenario: config.Scenario, where) -> None:
+    """A scenario file's initial mass must be one the vehicle can have: ``m_dry < m0 <= m_wet`` (Eq. 5 and the
+    tank load); otherwise :class:`~gnc.config.ConfigError` naming the file and the field (guarded by
+    ``tests/unit/gnc/guidance/test_problem_files.py``).  In flight the measured mass is checked by
+    :mod:`gnc.guidance.validation` instead, with its dispersion margin."""
+    m0, mp = scenario.initial.mass_kg, vehicle.mass
+    if m0 is None:
+        return
+    if not mp.dry_mass_kg < m0 <= mp.wet_mass_kg:
+        raise config.ConfigError(f"{where}: initial.mass_kg = {m0:g} kg is outside the vehicle's "
+                                 f"(dry {mp.dry_mass_kg:g} kg, wet {mp.wet_mass_kg:g} kg]")
+
 @dataclass
 class GuidanceProblem:
     vehicle: config.Vehicle
@@ -84,8 +97,10 @@ class GuidanceProblem:
         GuidanceProblem
         """
         g = config.load_guidance(guidance)
-        return cls(config.load_vehicle(vehicle), config.load_environment(environment),
-                   config.load_scenario(scenario), g, get_case(case), int(nodes if nodes is not None else g.nodes))
+        v, sc = config.load_vehicle(vehicle), config.load_scenario(scenario)
+        check_initial_mass(v, sc, scenario or config.data_path("scenario_table2.toml"))
+        return cls(v, config.load_environment(environment), sc, g, get_case(case),
+                   int(nodes if nodes is not None else g.nodes))
 
     def structure(self, q0_fixed: bool) -> Structure:
         return Structure(K=self.K, lossless=self.case.lossless, cost=self.case.cost, q0_fixed=q0_fixed,

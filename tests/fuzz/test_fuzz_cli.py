@@ -274,10 +274,16 @@ def warm_guidance():
     SCvxGuidance(GuidanceProblem.from_files("SCVxTime1", nodes=10))
 
 
-def test_guidance_invalid_input_is_exit_2_with_its_reason(files, warm_guidance):
-    """``rlv solve`` of a vehicle heavier than its wet mass: the core's ``invalid-input`` reason, exit 2."""
-    code, out, err = run_main(["solve", "--scenario", str(files / "heavy_scenario.toml"), "--nodes", "10"])
-    assert code == 2 and "invalid-input" in err and "wet mass" in err, err
+@pytest.mark.parametrize("mass_kg", ["1e6", "14000.5"])
+def test_initial_mass_above_the_wet_mass_is_exit_2_naming_file_and_field(files, warm_guidance, mass_kg):
+    """``rlv solve`` of a scenario heavier than the vehicle's wet mass (even by 0.5 kg): refused before any
+    work, one line naming the scenario file and ``initial.mass_kg``, exit 2."""
+    path = files / f"heavy_{mass_kg}.toml"
+    path.write_text((ROOT / "gnc/data/scenario_table2.toml").read_text()
+                    .replace("mass_kg = 14000.0", f"mass_kg = {mass_kg}"))
+    code, out, err = run_main(["solve", "--scenario", str(path), "--nodes", "10"])
+    assert code == 2 and str(path) in err and "initial.mass_kg" in err and "wet" in err, err
+    assert len(err.strip().splitlines()) == 1 and not out.strip()
 
 
 def _rlv(*argv, timeout=120):
