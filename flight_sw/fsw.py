@@ -131,6 +131,7 @@ class FlightSoftware:
             # no 6-DoF plan before the burn: the 3-DoF fallback plan, or without one the safe landing
             lc = self.fallback.planner
             if lc.plan(self.t_s, self._good[S_X:S_X_END], "fuel"):
+                self.controller.seed_prefilter(self._good)      # turn into the 3-DoF plan's thrust direction
                 self.events.append({"t_s": self.t_s, "event": "fallback-lcvx", "message": info.reason})
             else:
                 self.modes.to(self.t_s, Mode.SAFE, f"initial plan rejected ({info.reason}); no fallback plan "

@@ -49,7 +49,7 @@ from gnc.control.law_stages import (aero_moment_feedforward, attitude_error, gai
 from gnc.control.layout import (CMD_TVAC, CP_AERO_FF, CP_AMAX, CP_CAX, CP_COS_TILT, CP_DIR_RATE, CP_EREF,
                                 CP_FIN_R, CP_FIN_S, CP_FIN_X, CP_ILIM, CP_KR, CP_KROLL, CP_KV,
                                 CP_SMIN, CP_TAN_TRACK, CP_TMAX, CP_TMIN, CP_TRACK, CP_TVMIN, CP_WERR, DM_BLEND,
-                                DM_DFB, DM_LIT, DM_MODE, DM_TI, DM_WREF, MEM_G, MEM_INIT, MEM_IY, MEM_IZ, MEM_PREV,
+                                DM_DFB, DM_LIT, DM_MODE, DM_TI, DM_WREF, MEM_D, MEM_G, MEM_INIT, MEM_IY, MEM_IZ, MEM_PREV,
                                 MODE_PLAN, MODE_THRUST, NCMD, NCP, NDM, NMEM, NRF, NTL, S_M, S_Q, S_R, S_T, S_V,
                                 S_VALID, S_W, T_ALLOC, T_D, T_EFIN, T_EY, T_EZ, T_FLAGS, T_IY, T_IZ, T_KP, T_MA,
                                 T_MACH, T_MC, T_PRIM, T_PS, T_PSR, T_Q, T_TCMD, T_TH, T_THR, T_TILT, T_TREF,
@@ -258,6 +258,14 @@ class Controller:
         self.terminal_entry(s)
         self.reset()
         self.ignition.reset()
+
+    def seed_prefilter(self, sens: np.ndarray) -> None:
+        """Start the reference prefilter at the body axis of ``sens``'s attitude: a plan whose thrust direction
+        is far from the attitude (a 3-DoF fallback plan at the start: 30-50 deg off) is then turned into at the
+        prefilter's rate, not stepped into (the step lost control within 0.6 s in 6 of 12 envelope runs)."""
+        c = dcm_IB_elements(sens[S_Q:S_Q + 4])
+        self.mem[MEM_D], self.mem[MEM_D + 1], self.mem[MEM_D + 2] = c[0], c[3], c[6]
+        self.mem[MEM_INIT] = 1.0
 
     def reset_integrators(self) -> None:
         self.mem[MEM_IY] = 0.0
