@@ -14,6 +14,7 @@ import json
 import math
 import sys
 import time
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TextIO
@@ -25,7 +26,8 @@ from ground_sim.montecarlo.campaign import code_version
 from ground_sim.montecarlo.executors import check_scheduler, make_executor
 from ground_sim.montecarlo.store import CampaignStore, atomic_write_text, write_table
 from ground_sim.montecarlo.interrupts import sigterm_as_interrupt
-from ground_sim.montecarlo.worker import RunTimeout, execute_run
+from ground_sim.montecarlo.outcomes import completed_outcomes
+from ground_sim.montecarlo.worker import RunTimeout
 
 __all__ = ["EnvelopeSpec", "EnvelopeResult", "run_envelope", "DEFAULT_CASES", "FORMAT"]
 
@@ -186,28 +188,18 @@ def run_envelope(spec: EnvelopeSpec, out_dir: str | Path, *, workers: int | None
                 if progress is not None:
                     progress.write(f"envelope: {len(todo)} point(s) to do ({total - len(todo)} already recorded) on "
                                    f"{desc}\n")
-                futures = {}
                 try:
-                    for inp in todo:
-                        futures[ex.submit(execute_run, spec.run_function, inp, spec.timeout_s)] = inp
-                    for f in ex.as_completed(futures):
-                        inp = futures[f]
-                        try:
-                            outcome = f.result()
-                        except (Exception, RunTimeout) as exc:   # noqa: BLE001 -- infra failure of one point
-                            outcome = _failure(exc)
-                        row = _row(inp, outcome)
-                        store.append(row)
-                        prog.add(row)
+                    with closing(completed_outcomes(ex, spec.run_function, todo, spec.timeout_s, _failure)) as done:
+                        for inp, outcome in done:
+                            row = _row(inp, outcome)
+                            store.append(row)
+                            prog.add(row)
                 except KeyboardInterrupt:
                     interrupted = True
                     if progress is not None:
                         progress.write("envelope: interrupted -- finished points are recorded; continue with "
                                        "--resume\n")
                 finally:
-                    for f in futures:
-                        if not f.done():
-                            f.cancel()
                     ex.close()
         finally:
             store.close()

@@ -12,6 +12,7 @@ import json
 import math
 import sys
 import time
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -26,7 +27,8 @@ from ground_sim.montecarlo.runners import resolve_run_function, run_function_nam
 from ground_sim.montecarlo.store import FIRST_COLUMNS, CampaignStore, atomic_write_text
 from ground_sim.montecarlo.summary import evaluate, plot_campaign, summarize
 from ground_sim.montecarlo.interrupts import sigterm_as_interrupt
-from ground_sim.montecarlo.worker import RunTimeout, execute_run
+from ground_sim.montecarlo.outcomes import completed_outcomes
+from ground_sim.montecarlo.worker import RunTimeout
 
 __all__ = ["CampaignSpec", "CampaignResult", "CampaignRun", "run_campaign", "load_campaign_run", "spec_from_manifest",
            "journal_row", "table_rows", "HARD_TIMEOUT_GRACE", "code_version"]
@@ -304,35 +306,25 @@ def _run_locked(spec, out, store, tmp, workers, scheduler, executor, resume, pro
                     progress.write(f"montecarlo: {len(todo)} run(s) to do ({already} already recorded) on {desc}; "
                                    f"run function {spec.run_function}\n")
                     progress.flush()
-                futures = {}
                 try:
-                    for i in todo:
-                        inputs = spec.inputs(i)
-                        futures[executor.submit(execute_run, spec.run_function, inputs, spec.timeout_s)] = inputs
                     since = 0
-                    for f in executor.as_completed(futures):
-                        inputs = futures[f]
-                        try:
-                            outcome = f.result()
-                        except (Exception, RunTimeout) as exc:   # noqa: BLE001 -- infra failures of one run
-                            outcome = _failure_outcome(exc)
-                        row = journal_row(inputs, outcome)
-                        store.append(row)
-                        journal[inputs.index] = row
-                        prog.add(row, evaluate(row, spec.file.criteria)[0])
-                        since += 1
-                        if since >= checkpoint_every:
-                            table_path = store.write_table(table_rows(journal, spec))
-                            since = 0
+                    with closing(completed_outcomes(executor, spec.run_function, (spec.inputs(i) for i in todo),
+                                                    spec.timeout_s, _failure_outcome)) as done:
+                        for inputs, outcome in done:
+                            row = journal_row(inputs, outcome)
+                            store.append(row)
+                            journal[inputs.index] = row
+                            prog.add(row, evaluate(row, spec.file.criteria)[0])
+                            since += 1
+                            if since >= checkpoint_every:
+                                table_path = store.write_table(table_rows(journal, spec))
+                                since = 0
                 except KeyboardInterrupt:
                     interrupted = True
                     if progress is not None:
                         progress.write("montecarlo: interrupted -- every finished run is recorded; continue with "
                                        "--resume\n")
                 finally:
-                    for f in futures:
-                        if not f.done():
-                            f.cancel()
                     if own and executor is not None:
                         executor.close()
         finally:
