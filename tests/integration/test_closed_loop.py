@@ -5,6 +5,7 @@ the paper's other three minimum-time cases (Figure 7): the issue's goal (10 m, 2
 of the last accepted plan's prediction), a touchdown upright, and the flight software declaring the landing
 (engine off) once the vehicle rests on the pad.
 """
+import functools
 import json
 import subprocess
 import sys
@@ -25,22 +26,37 @@ def rlv(*args):
                           env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
 
 
-MASS_VS_PLAN_PCT = 4.0
+#: the issue-4 goal: final mass within 3 % of the last accepted plan's prediction
+MASS_VS_PLAN_PCT = 3.0
+#: flights known to miss that goal since the plant's engine has 3 ignitions (plant.engine): the plans coast at
+#: T ~ 0 (Eq. 12, T_min = 0), which the engine flies lit at its 10 % floor once no relight is left.  Open in
+#: issue 13 ("plans the engine can fly": coasts planned by the guidance); strict, so a fix shows as XPASS.
+MASS_GOAL_MISSED = {"nominal": "3.18 % measured", "SCVxTime2": "3.73 % measured"}
 
 
-def test_nominal_closed_loop_flight_lands(tmp_path):
-    out = tmp_path / "sim"
+@pytest.fixture(scope="module")
+def nominal_flight(tmp_path_factory):
+    """``rlv sim --deterministic --json --out DIR``, flown once for the tests of this module."""
+    out = tmp_path_factory.mktemp("sim") / "sim"
     p = rlv("sim", "--deterministic", "--json", "--out", str(out))
     assert p.returncode == 0, p.stderr
-    s = json.loads(p.stdout)
+    return out, json.loads(p.stdout)
+
+
+@functools.lru_cache(maxsize=None)
+def minimum_time_flight(case: str) -> dict:
+    """Summary of Figure 7's ``case`` flown deterministically (iteration-capped guidance, worst-case latency)."""
+    from flight_sw.params import load_fsw
+    return run_sil(SilConfig(case=case, fsw=load_fsw().deterministic())).summary
+
+
+def test_nominal_closed_loop_flight_lands(nominal_flight):
+    out, s = nominal_flight
     assert set(REQUIRED) <= set(s)
     assert s["ended_by"] == "touchdown" and s["final_mode"] == "touchdown"
     assert s["lateral_error_m"] <= 10.0
     assert s["final_speed_m_s"] <= 2.0
     assert s["tilt_at_touchdown_deg"] < 8.0
-    # 3 % with an engine that throttles to zero; the plans' T ~ 0 coasts (Eq. 12, T_min = 0) are flown lit
-    # at the 10 % floor when no ignition is left for them (3 in all, plant.engine): 2.0-3.4 % measured
-    assert abs(s["final_mass_error_pct"]) <= MASS_VS_PLAN_PCT
     assert s["final_mass_kg"] > 2750.0
     assert s["guidance_updates"] >= 3 and s["task_errors"] == {}
     assert [t["to"] for t in s["transitions"]] == ["powered_descent", "terminal", "touchdown"]
@@ -61,15 +77,21 @@ def test_nominal_closed_loop_flight_lands(tmp_path):
 
 @pytest.mark.parametrize("case", ["SCVxTime1", "LosslessTime1", "SCVxTime2"])
 def test_minimum_time_cases_land_within_the_goal(case):
-    """Figure 7's other rows, deterministic (iteration-capped guidance, worst-case plan latency)."""
-    from flight_sw.params import load_fsw
-    s = run_sil(SilConfig(case=case, fsw=load_fsw().deterministic())).summary
+    """Figure 7's other rows: 10 m, 2 m/s, upright."""
+    s = minimum_time_flight(case)
     assert s["ended_by"] == "touchdown" and s["final_mode"] == "touchdown", s["end_reason"]
     assert s["lateral_error_m"] <= 10.0 and s["final_speed_m_s"] <= 2.0
-    # 3 % with an engine that throttles to zero; the plans' T ~ 0 coasts (Eq. 12, T_min = 0) are flown lit
-    # at the 10 % floor when no ignition is left for them (3 in all, plant.engine): 2.0-3.4 % measured
-    assert abs(s["final_mass_error_pct"]) <= MASS_VS_PLAN_PCT
     assert s["tilt_at_touchdown_deg"] < 8.0
+
+
+@pytest.mark.parametrize("flight", [
+    pytest.param(f, marks=pytest.mark.xfail(reason=f"known miss, issue 13: {MASS_GOAL_MISSED[f]}", strict=True))
+    if f in MASS_GOAL_MISSED else f
+    for f in ("nominal", "SCVxTime1", "LosslessTime1", "SCVxTime2")])
+def test_final_mass_within_3_pct_of_the_last_plan(flight, nominal_flight):
+    """The issue-4 mass goal, per flight (the same flights as the landing tests above, flown once)."""
+    s = nominal_flight[1] if flight == "nominal" else minimum_time_flight(flight)
+    assert abs(s["final_mass_error_pct"]) <= MASS_VS_PLAN_PCT
 
 
 def test_injected_faults_get_their_defined_responses():
