@@ -222,9 +222,12 @@ def build_plant(sc: ReplayScenario, scenario_path: Path, first_command: Actuator
 
 
 def run_replay(scenario_path: str | Path | None, commands_path: str | Path | None = None,
-               out_dir: str | Path | None = None) -> dict:
+               out_dir: str | Path | None = None, on_validated=None) -> dict:
     """Run a replay; returns the summary (metrics, ending event, run facts).  ``out_dir`` receives
-    ``telemetry.csv`` (``TELEMETRY_COLUMNS`` at the log rate plus the final state) and ``summary.json``."""
+    ``telemetry.csv`` (``TELEMETRY_COLUMNS`` at the log rate plus the final state) and ``summary.json``.
+    ``on_validated()``, if given, is called once every input has been checked and before the first plant
+    step (``rlv replay`` announces the kernel compile there, so bad input gets its one error line alone:
+    ``tests/fuzz/test_fuzz_cli.py::test_bad_input_is_one_line_even_with_cold_kernels``)."""
     sc, spath = load_replay_scenario(scenario_path)
     cpath = Path(commands_path) if commands_path else resolve_path(spath, sc.commands_file)
     if cpath is None:
@@ -237,6 +240,8 @@ def run_replay(scenario_path: str | Path | None, commands_path: str | Path | Non
         raise ConfigError(f"{spath}: replay.log_rate_hz: {sc.log_rate_hz} Hz must divide the flight-software "
                           f"rate {fsw_hz:g} Hz")
     log_every = int(round(ratio))
+    if on_validated is not None:
+        on_validated()
     n_max = int(math.ceil(sc.duration_s * sc.log_rate_hz)) + 3
     tele = np.empty((n_max, len(TELEMETRY_COLUMNS)))
     n_log = 0

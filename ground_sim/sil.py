@@ -31,6 +31,7 @@ from flight_sw.params import FswParams
 from gnc import config
 from gnc.config import ConfigError, build, read_toml
 from gnc.control.layout import S_R, S_VALID
+from gnc.guidance.problem import check_initial_mass
 from gnc.interfaces import SensorData
 from ground_sim.plant.plant import TELEMETRY_COLUMNS, Plant
 from ground_sim.scenario import WIND_MODELS, first_sensor, initial_truth, plant_config
@@ -126,6 +127,7 @@ def load_sil_scenario(path: str | Path) -> tuple[config.Scenario, SilSection]:
         sil = build(SilSection, raw.get("sil", {}), "sil")
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+    check_initial_mass(config.load_vehicle(), sc, path)     # the SIL flies the shipped vehicle
     return sc, sil
 
 

@@ -25,8 +25,7 @@ def _fmt(v, unit="", prec=1):
 def run(args) -> int:
     from ground_sim.progress import note_kernels
     from ground_sim.replay import run_replay
-    note_kernels(("plant",))
-    s = run_replay(args.scenario, args.commands, args.out)
+    s = run_replay(args.scenario, args.commands, args.out, on_validated=lambda: note_kernels(("plant",)))
     wall = s.pop("_wall_s")
     clipped = sum(s["commands_clipped"].values())
     human = "\n".join([

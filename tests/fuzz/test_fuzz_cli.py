@@ -266,6 +266,25 @@ def test_known_bad_lines_name_the_problem(argv, needle, files, stubbed):
     assert code == 2 and needle in err, (argv, code, err)
 
 
+@pytest.mark.parametrize("argv, needle", [
+    (["replay", "{d}/long_replay.toml"], "duration_s"),
+    (["solve", "--scenario", "{d}/heavy_scenario.toml", "--nodes", "10"], "initial.mass_kg"),
+    (["sim", "--scenario", "{d}/heavy_scenario.toml"], "mass_kg"),
+    (["montecarlo", "--runs", "2", "--case", "x;wind=hurricane", "--workers", "0"], "--case"),
+])
+def test_bad_input_is_one_line_even_with_cold_kernels(argv, needle, files, stubbed, monkeypatch):
+    """On a fresh install every kernel cache is cold: the "compiling kernels" note comes only after the input
+    has been checked, so bad input still gets exactly one stderr line (CI on a clean clone caught replay
+    announcing the compile before reading its scenario)."""
+    import ground_sim.progress as progress
+    monkeypatch.setattr(progress, "cold_kernel_groups", lambda groups=("guidance",): list(groups))
+    monkeypatch.setattr(progress, "_SAID", set())
+    argv = [a.replace("{d}", str(files)) for a in argv]
+    code, out, err = run_main(argv)
+    assert code == 2 and needle in err, (argv, code, err)
+    assert len(err.strip().splitlines()) == 1, err
+
+
 @pytest.fixture(scope="module")
 def warm_guidance():
     """Compile (or load) the guidance kernels outside the per-line alarm (a cold cache takes ~40 s)."""
