@@ -11,9 +11,14 @@ Both plans respect the lit engine's deep-throttle floor (``thrust_vac_min_n``, n
 that never asks for less than the floor is flown with one burn, no relight -- the minimum-fuel plan without it
 coasts (T = 0) through the high-dynamic-pressure phase, and the tracking corrections of the coast relit the
 engine there (Table 2 with every 6-DoF plan refused: 370 m, 6.4 m/s without the floor, 68 m, 2.2 m/s with it;
-measured in the commit that added this module).  The 3-DoF plan has no angle-of-attack limit: its thrust is
-30-70 deg off the flow at 30-100 kPa from Table 2 (a 6-DoF plan keeps 5 deg above 3 kPa), so it is a fallback,
-not a substitute (turning its thrust into the AoA cone at those nodes instead overshot the pad by 2 km).
+measured in the commit that added this module).
+
+The angle-of-attack limit (Eq. 10 on the thrust direction: within alpha_max + gimbal of -v where the plan's Q
+exceeds the flight software's Q_max) is a *soft* cone with an exact penalty (:attr:`LcvxPlanner.AOA_PENALTY`,
+:mod:`gnc.guidance.lcvx_socp`): with the throttle floor the hard cone has no plan from Table 2 itself (the
+lit engine cannot coast through the high-Q phase and the cone leaves it no way to steer there), the soft one
+keeps the cone wherever it can and violates it least where it cannot (without it the thrust was 30-70 deg off
+the flow at 30-100 kPa).  Every plan keeps :attr:`LcvxPlanner.RESERVE_FRACTION` of the propellant.
 
 A solve that fails keeps the previous table (its reason is counted); the solve runs off the control tick (the
 guidance task, or just after the tick that entered safe mode), and its plan starts at the time tag of the state
@@ -46,13 +51,34 @@ class LcvxPlanner:
         Wall clock (s) for the solve-time statistics.
     floor : bool
         Plans respect the engine's deep-throttle floor (module docstring).
+    aoa : bool
+        The soft angle-of-attack cone (when the guidance has the STC of Eq. 10; module docstring).
+    terminal : gnc.control.params.Terminal, optional
+        The terminal phase the plans hand over to: below :attr:`GATE_ALTITUDES` times its altitude every node
+        keeps the fall stoppable with its thrust share (the stopping gate of :mod:`gnc.guidance.lcvx_socp`).
     """
 
     CLIMB_MAX_M_S = 1.0     # a safe-landing plan climbing faster than this anywhere is refused
+    #: propellant kept in reserve by every plan (fraction of the propellant on board when planned): a plan
+    #: that lands with the tanks dry is flown into exhaustion by the first tracking error (the pad-out-of-reach
+    #: flight of tests/integration/test_safe_landing.py ran dry 40 m up with a zero-reserve plan)
+    RESERVE_FRACTION = 0.05
+    #: the angle-of-attack cone (Eq. 10 on the thrust direction, lcvx_socp) soft with this exact-penalty
+    #: weight: hard whenever the throttle floor admits it, the least violation where not (test_lcvx_aoa)
+    AOA_PENALTY = 1.0
+    FLY_DEFECTS = (5.0, 1.0, 5.0)   # m, m/s, kg: an unsettled plan within these is flown (flyable)
 
-    def __init__(self, problem, capacity: int, clock=time.perf_counter, floor: bool = True):
+    #: the stopping gate (lcvx_socp) is imposed below this many terminal altitudes
+    GATE_ALTITUDES = 3.0
+
+    def __init__(self, problem, capacity: int, clock=time.perf_counter, floor: bool = True, aoa: bool = True,
+                 terminal=None):
         self.problem = problem
         self.floor = floor
+        self.aoa = bool(aoa and problem.settings.stc_enable)
+        # the terminal phase's landability (its thrust share) at every node under the gate altitude
+        self.stop_gate = ((float(terminal.thrust_fraction), self.GATE_ALTITUDES * float(terminal.altitude_m))
+                          if terminal is not None and terminal.enabled else (0.0, 0.0))
         self.table = PlanTable(max(capacity, problem.K))
         self.clock = clock
         self.requests = 0
@@ -87,12 +113,8 @@ class LcvxPlanner:
         self.requests += 1
         w0 = self.clock()
         try:
-            pr = self.problem
-            prob = problem_from_guidance(pr, np.asarray(x_now, float), K=pr.K)
-            if self.floor:
-                prob = prob.with_(thrust_vac_min_n=pr.vehicle.engine.thrust_vac_min_n)
-            sol = solve_lcvx(prob, objective)
-            if not sol.converged:
+            sol = solve_lcvx(self.lcvx_problem(x_now), objective)
+            if not self.flyable(sol):
                 self.failures[sol.status] += 1
                 self.last_message = sol.message
                 return False
@@ -101,9 +123,11 @@ class LcvxPlanner:
                 self.failures["climbs"] += 1      # safe mode never climbs (tests/unit/flight_sw/test_fallback.py)
                 self.last_message = f"the landing plan climbs at {climb:.1f} m/s"
                 return False
+            pr = self.problem
             X, U, sigma, _ = lcvx_reference(pr, np.asarray(x_now, float), q0_fixed=True, solution=sol)
             if X is None:
                 self.failures["no-6dof-layout"] += 1
+                self.last_message = f"no 6-DoF layout of the {sol.status} plan ({sol.t.size} nodes)"
                 return False
             self.table.load(t_s, np.linspace(0.0, sigma, pr.K), X, U)
         except Exception as exc:               # noqa: BLE001 -- no exception escapes the flight software
@@ -118,6 +142,43 @@ class LcvxPlanner:
         self.site_yz_m[:] = sol.landing_point_m[1:]
         self.last_message = sol.message
         return True
+
+    @classmethod
+    def flyable(cls, sol) -> bool:
+        """A plan to fly: converged, or ``unsettled`` (its linearised terms still moving between iterates --
+        with the soft AoA cone the least-violation plan is flat and its cone axis, -v, swings a few degrees)
+        with re-integration defects through the exact point-mass dynamics within :attr:`FLY_DEFECTS` (the
+        envelope's plan check, ground_sim/data/envelope_default.toml): the plan is physics either way, and it
+        is re-planned at the guidance rate."""
+        if sol.converged:
+            return True
+        d, (tr, tv, tm) = sol.defects, cls.FLY_DEFECTS
+        return (sol.status == "unsettled" and bool(d) and d["position_m"] <= tr and d["velocity_m_s"] <= tv
+                and d["mass_kg"] <= tm)
+
+    def lcvx_problem(self, x_now):
+        """The 3-DoF problem from the 6-DoF state ``x_now``: the flight's guidance problem with the engine's
+        throttle floor (:attr:`floor`), the soft angle-of-attack cone (:attr:`AOA_PENALTY`, when the
+        guidance has the STC of Eq. 10) and :attr:`RESERVE_FRACTION` of the propellant kept.
+
+        Parameters
+        ----------
+        x_now : ndarray (14,)
+
+        Returns
+        -------
+        gnc.guidance.lcvx.LcvxProblem
+        """
+        pr = self.problem
+        prob = problem_from_guidance(pr, np.asarray(x_now, float), K=pr.K, aoa=self.aoa,
+                                     aoa_penalty=self.AOA_PENALTY)
+        if self.floor:
+            prob = prob.with_(thrust_vac_min_n=pr.vehicle.engine.thrust_vac_min_n)
+        prob = prob.with_(stop_thrust_fraction=self.stop_gate[0], stop_gate_altitude_m=self.stop_gate[1])
+        m0, m_dry = prob.m0_kg, prob.m_dry_kg
+        if np.isfinite(m0) and m0 > m_dry:
+            prob = prob.with_(m_dry_kg=m_dry + self.RESERVE_FRACTION * (m0 - m_dry))
+        return prob
 
     def summary(self) -> dict:
         return {"requests": self.requests, "accepted": self.accepted, "failures": dict(self.failures),
@@ -146,19 +207,22 @@ class FallbackPlans:
         Wall clock (solve-time statistics).
     grace_s : float
         How long after its last node a plan still counts as in force (``modes.plan_grace_s``).
+    terminal : gnc.control.params.Terminal, optional
+        The terminal phase the plans hand over to: their stopping gate (:class:`LcvxPlanner`).
     """
 
     OFF_PLAN_M = 300.0      # a kept 6-DoF plan is "no longer flown" beyond these position / velocity errors
     OFF_PLAN_M_S = 30.0
 
-    def __init__(self, problem, capacity: int, clock=time.perf_counter, grace_s: float = 1.0):
-        self.planner = LcvxPlanner(problem, capacity, clock)
+    def __init__(self, problem, capacity: int, clock=time.perf_counter, grace_s: float = 1.0, terminal=None):
+        self.planner = LcvxPlanner(problem, capacity, clock, terminal=terminal)
         self.grace_s = float(grace_s)
         self.prefer = False           # fly the LCvx plan although a 6-DoF plan is stored (it is off it)
         self.flying = "none"          # "6dof" | "lcvx" | "none"
         self.due = ""                 # "" | "fuel" | "landing-error"
         self.handed_over = False      # safe mode: the terminal phase flies the rest
         self.handover_note = ""
+        self.safe_requested = False   # safe mode's landing plan asked for at least once
 
     def in_force(self, t: float, store):
         """The table flown at ``t`` (or None), and :attr:`flying` set to say which."""
@@ -179,6 +243,7 @@ class FallbackPlans:
 
     def request_safe(self) -> None:
         self.due = "landing-error"
+        self.safe_requested = True
 
     @classmethod
     def off_plan(cls, ref: np.ndarray, s: np.ndarray) -> bool:
@@ -211,15 +276,23 @@ class FallbackPlans:
     def safe_tick(self, t: float, s: np.ndarray, ctl):
         """Safe mode's control tick: the landing plan while above the terminal altitude, then -- once -- the
         hand-over to the terminal phase at the plan's landing point (the pad, or the nearest reachable point,
-        recorded in :attr:`handover_note`; the terminal phase's own off-pad check stays armed); without a plan,
-        the terminal phase from here."""
+        recorded in :attr:`handover_note`; the terminal phase's own off-pad check stays armed).
+
+        Without a plan yet the first tick asks for one (safe mode entered anywhere, also before the first
+        control tick) and, above the terminal altitude, the request is repeated at the guidance rate instead of
+        handing over: the terminal phase from altitude brakes early and runs dry hovering down (6 km up,
+        1.9 km from the reachable point: propellant exhausted 40 m up; tests/integration/test_safe_landing.py).
+        """
         lc = self.planner
         mine = lc.has_plan and lc.objective == "landing-error"
-        if mine and t <= lc.table.t_end_s and s[S_R] > ctl.control.terminal.altitude_m:
+        above = s[S_R] > ctl.control.terminal.altitude_m
+        if mine and t <= lc.table.t_end_s and above:
             ctl.fins = True
             return ctl.tick_plan(s, lc.table)
-        if not mine and self.due == "landing-error":
-            return ctl.tick_terminal(s)       # the landing plan is being made (just after this tick)
+        if not mine and not self.safe_requested:
+            self.request_safe()               # planned just after this tick
+        if not mine and (self.due == "landing-error" or above):
+            return ctl.tick_terminal(s)       # the landing plan is being made (or re-tried at the guidance rate)
         if not self.handed_over:
             self.handed_over = True
             if mine:

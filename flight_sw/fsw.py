@@ -73,7 +73,8 @@ class FlightSoftware:
         self.controller.warm_up()
         self.store = PlanStore(self.problem, p.acceptance, capacity=max(64, self.problem.K))
         self.worker = GuidanceWorker(solver, g, sp.guidance_budget_s, self.store, clock)
-        self.fallback = FallbackPlans(self.problem, max(64, self.problem.K), clock, p.modes.plan_grace_s)
+        self.fallback = FallbackPlans(self.problem, max(64, self.problem.K), clock, p.modes.plan_grace_s,
+                                      terminal=self.control.terminal)
         self._fallback_solver = fallback_solver     # built on first need (initial plan rejected) if None
         self.fallback_requests = 0
         self.guidance_from_last_good = 0              # requests made from the last good sample (this one lost)

@@ -61,6 +61,7 @@ class LcvxSolution:
     n_solves: int = 0
     drag_change_m_s2: float = float("nan")     # last fixed-point change of gravity + drag (m/s^2)
     defects: dict = field(default_factory=dict)  # point-mass re-integration defects of the plan
+    aoa_slack_m_s2: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)  # soft AoA cone, (K,)
 
     @property
     def converged(self) -> bool:
@@ -94,10 +95,12 @@ class LcvxSolution:
                 "landing_point_m": [num(x) for x in self.landing_point_m], "landing_error_m": num(self.landing_error_m),
                 "reachable": self.reachable, "lossless_gap_n": num(self.lossless_gap_n),
                 "drag_change_m_s2": num(self.drag_change_m_s2),
+                "aoa_slack_max_m_s2": num(self.aoa_slack_m_s2.max()) if self.aoa_slack_m_s2.size else None,
                 "defects": {k: num(v) for k, v in self.defects.items()}}
 
 
-def problem_from_guidance(problem, x0=None, K: int | None = None, aoa: bool = False) -> LcvxProblem:
+def problem_from_guidance(problem, x0=None, K: int | None = None, aoa: bool = False,
+                          aoa_penalty: float = 0.0) -> LcvxProblem:
     """The 3-DoF problem of a :class:`gnc.guidance.problem.GuidanceProblem` from state ``x0``.
 
     Parameters
@@ -113,6 +116,9 @@ def problem_from_guidance(problem, x0=None, K: int | None = None, aoa: bool = Fa
         15 of the 49 default envelope points had no feasible t_f.  The
         planner then starts from the plan without it and keeps a node's trigger once set (the trigger set
         otherwise cycled 13 -> 20 -> 25 nodes into infeasibility on Table 2; test_lcvx_aoa).
+    aoa_penalty : float
+        With ``aoa``: 0 the cone is hard; > 0 it is soft, this exact-penalty weight on its slack
+        (:mod:`.lcvx_socp`; the flight software's plans, which keep the throttle floor, :mod:`flight_sw.fallback`).
 
     Returns
     -------
@@ -130,7 +136,8 @@ def problem_from_guidance(problem, x0=None, K: int | None = None, aoa: bool = Fa
         tilt_max_rad=math.radians(v.limits.tilt_max_deg), final_tilt_max_rad=math.radians(v.engine.gimbal_max_deg),
         glide_slope_rad=math.radians(sc.glide_slope_deg), c_ax=v.aero.c_ax, params=problem.params.copy(),
         K=int(K or problem.K), tf_guess_s=sc.tof_guess_s, tf_min_s=s.sigma_min_s, tf_max_s=s.sigma_max_s,
-        q_max_pa=sc.q_max_pa if aoa else 0.0, alpha_max_rad=math.radians(sc.alpha_max_deg + v.engine.gimbal_max_deg) if aoa else math.pi)
+        q_max_pa=sc.q_max_pa if aoa else 0.0, alpha_max_rad=math.radians(sc.alpha_max_deg + v.engine.gimbal_max_deg) if aoa else math.pi,
+        aoa_penalty=float(aoa_penalty) if aoa else 0.0)
 
 
 LcvxProblem.from_guidance_problem = staticmethod(problem_from_guidance)
@@ -191,10 +198,11 @@ def solve_lcvx(prob: LcvxProblem, objective: str = "fuel", K: int | None = None,
             if res_b.feasible and d_b > d_tol:     # the terms moved: search again from the fixed point's terms
                 t2, d2, res2, ref2 = pl.search(ref, True, "landing-error", t_start=t_b, stop_below=d_tol)
                 if res2 is not None and d2 < d_b:
-                    t_b, d_b, ref = t2, d2, ref2
+                    t_b, d_b, res_b, ref = t2, d2, res2, ref2
         if res_b is None or not res_b.feasible:
             return _no_plan(pl, prob, objective, "no landing possible at any final time in "
                             f"[{prob.tf_min_s:g}, {prob.tf_max_s:g}] s (fuel, thrust or glide slope)", t0)
+        d_b = pl.distance_m(res_b)                 # the cost without the soft AoA cone's penalty
         reachable = bool(d_b <= d_tol)
         if not reachable:
             free, d_max = True, d_b * (1 + 1e-4) + 1e-3
@@ -291,7 +299,7 @@ def _package(pl: Planner, prob, objective, res, free, status, message, reachable
     t = np.linspace(0.0, res.t_f, prob.K)
     sol = LcvxSolution(status, message, objective, t, r, v, m, m[:, None] * u, m * s, t_f=res.t_f,
                        target_m=np.asarray(prob.rf_m, float), reachable=reachable, n_solves=len(pl.times),
-                       socp_times_s=list(pl.times), drag_change_m_s2=change)
+                       socp_times_s=list(pl.times), drag_change_m_s2=change, aoa_slack_m_s2=pl.aoa_slack(res, free))
     sol.defects = point_mass_defects(prob, t, r, v, m, u)
     sol.solve_time_s = time.perf_counter() - t0
     return sol

@@ -62,7 +62,8 @@ def _attitudes(d: np.ndarray, q_final: np.ndarray) -> np.ndarray:
 def lcvx_reference(problem, x0=None, q0_fixed: bool | None = None, solution=None,
                    objective: str = "fuel", aoa: bool | None = None):
     """:func:`initial_guess_6dof` plus the LCvx solution it came from: ``(X, U, sigma, solution)``, or
-    ``(None, None, None, solution)`` when the planner found no plan (``solution.status`` says why).
+    ``(None, None, None, solution)`` when the planner found no plan (``solution.status`` says why); a
+    ``solution`` passed in is laid out whatever its status (when it has the problem's K nodes).
 
     ``aoa`` (default: the problem's ``stc_enable``): plan with the scenario's angle-of-attack cone, falling back
     to the plan without it when that does not converge."""
@@ -80,7 +81,9 @@ def lcvx_reference(problem, x0=None, q0_fixed: bool | None = None, solution=None
         sol = solve_lcvx(problem_from_guidance(problem, x0, K=problem.K, aoa=use_aoa), objective)
         if use_aoa and not sol.converged:
             sol = solve_lcvx(problem_from_guidance(problem, x0, K=problem.K, aoa=False), objective)
-    if not sol.converged or sol.t.size != problem.K:
+    # a given solution is the caller's to judge (the flight software also flies unsettled plans whose
+    # re-integration defects are small: flight_sw.fallback.LcvxPlanner.flyable)
+    if (solution is None and not sol.converged) or sol.t.size != problem.K:
         return None, None, None, sol
     K = problem.K
     xf = problem.final_state()

@@ -64,6 +64,9 @@ class LcvxProblem:
     tf_max_s: float = 300.0
     q_max_pa: float = 0.0          # angle-of-attack cone (Eq. 10 analogue) where Q_ref > q_max; 0 = off
     alpha_max_rad: float = math.pi
+    aoa_penalty: float = 0.0       # > 0: the cone soft, this exact-penalty weight on its slack (lcvx_socp); 0 = hard
+    stop_thrust_fraction: float = 0.0   # stopping gate (lcvx_socp): the fall stoppable with this share of T_max ...
+    stop_gate_altitude_m: float = 0.0   # ... at the nodes under this reference altitude; 0 = off
 
     @property
     def exhaust_speed(self) -> float:

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from gnc.guidance.lcvx_model import LcvxProblem, Reference, defect_correction, evaluate_reference
-from gnc.guidance.lcvx_socp import IZ, NV, LcvxSocp, SocpResult
+from gnc.guidance.lcvx_socp import LcvxSocp, SocpResult
 
 __all__ = ["Planner", "parabola_vertex", "GOLDEN", "FIXED_POINT_MAX", "SCAN", "SCAN_WIDE", "TOL_TF"]
 
@@ -39,9 +39,16 @@ class Planner:
         self.times.append(res.solve_time_s)
         if not res.feasible:
             return math.inf, res
-        x = res.x
-        cost = -x[(self.prob.K - 1) * NV + IZ] if objective == "fuel" else x[sp_.i_d] * sp_.sc.L
-        return float(cost), res
+        cost = float(sp_.c @ res.x)          # -z_N or d_hat, plus the soft AoA cone's penalty
+        return (cost if objective == "fuel" else cost * sp_.sc.L), res
+
+    def distance_m(self, res: SocpResult) -> float:
+        """Landing point to target of a free-landing solution (m), without the AoA penalty of its cost."""
+        sp_ = self.socp[True]
+        return float(res.x[sp_.i_d] * sp_.sc.L)
+
+    def aoa_slack(self, res: SocpResult, free: bool) -> np.ndarray:
+        return self.socp[free].aoa_slack(res.x)
 
     def trajectory(self, res: SocpResult, free: bool):
         return self.socp[free].unpack(res.x)
@@ -51,10 +58,13 @@ class Planner:
 
     def evaluate(self, r, v, m, u=None, sigma=None, t_f=None) -> Reference:
         """The terms on ``(r, v, m)`` -- with the plan's controls and t_f, the defect correction too; the
-        angle-of-attack trigger is sticky over the planner's life (a node once triggered stays so: the trigger
-        set cannot cycle, test_lcvx_aoa)."""
+        angle-of-attack trigger of a hard cone is sticky over the planner's life (a node once triggered stays
+        so: the trigger set cannot cycle into infeasibility, test_lcvx_aoa).  A soft cone cannot be infeasible:
+        its trigger is the reference's own Q (sticky, an early iterate's high-Q nodes kept the cone on 29 of 30
+        nodes down to the slow landing, where -v swung 5-30 deg between iterates and the fixed point never
+        settled)."""
         ref = evaluate_reference(self.prob, r, v, m, self.aoa_on)
-        if self.prob.aoa_enabled:
+        if self.prob.aoa_enabled and self.prob.aoa_penalty <= 0.0:
             self.aoa_on |= ref.aoa_cos > -1.0
         if u is not None and self.correct:
             ref.correction = defect_correction(self.prob, ref, t_f, r, v, m, u, sigma)

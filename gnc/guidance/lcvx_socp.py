@@ -6,6 +6,7 @@ Acikmese & Ploen 2007 (log-mass change of variables, lossless thrust bounds), Bl
 
     node k:  [r_hat (3), v_hat (3), z, u_hat (3), sigma_hat]     (NV = 11 per node, node-major)
     free landing structure only: d_hat (distance of the landing point to the target, epigraph)
+    soft angle-of-attack cone only (``aoa_penalty > 0``): xi_hat (K,), the cone's slack per node
 
 Constraints (one row block each; ``w_k`` = gravity + drag of the reference, :mod:`.lcvx_model`):
 
@@ -22,10 +23,20 @@ Constraints (one row block each; ``w_k`` = gravity + drag of the reference, :mod
   ``sigma >= rho_min e^{-z0} (1 - (z - z0) + (z - z0)^2 / 2)`` (SOC), ``z0`` = the reference's log mass;
 * thrust pointing ``u_x >= cos(theta_k) sigma`` (Eq. 7 with x_B along the thrust; at the last node the gimbal);
 * angle of attack: ``-v_ref . u >= cos(alpha_max) sigma`` where the reference's Q exceeds Q_max (Eq. 10);
+  soft (``aoa_penalty = w > 0``): ``-v_ref . u + xi >= cos(alpha_max) sigma``, ``xi >= 0``, and ``w sum xi``
+  added to the cost -- an exact penalty (Eq. 20's virtual-buffer idea): the hard cone's plan whenever one
+  exists and ``w`` exceeds its multiplier, the least violation where the throttle floor leaves none
+  (test_lcvx_aoa); under ``landing-error`` the weight is :data:`LANDING_ERROR_PENALTY` times larger;
+* stopping gate (``stop_thrust_fraction`` f > 0): at every node after the first whose reference altitude is
+  under ``stop_gate_altitude_m``, the fall can still be stopped by the landing with f T_max,
+  ``V_k^2 <= v_f^2 + 2 (f T_max / m_ref,k - g0) h_k`` (``V = -v_x``; convex: the hypograph of a concave
+  function, a rotated SOC) -- the terminal phase's own landability test (``terminal_landable``): with the
+  throttle floor the minimum-fuel plan otherwise falls at the floor and brakes inside its last interval
+  (350 m/s at 1.3 km; the terminal phase then touched down at 55 m/s, test_lcvx_aoa);
 * glide slope about the landing point ``tan(gamma) |r_yz,k - r_yz,N| <= r_x,k - r_x,N`` (Eq. 6; SOC);
 * ``z_N >= ln m_dry`` (Eq. 5); free landing: ``|r_yz,N - target| <= d`` (SOC) and ``d <= d_max`` (linear).
 
-Costs: ``fuel`` = ``-z_N`` (maximum final mass), ``landing-error`` = ``d``.  The sparsity pattern is fixed per
+Costs: ``fuel`` = ``-z_N`` (maximum final mass), ``landing-error`` = ``d``; plus ``w sum xi`` when soft.  The sparsity pattern is fixed per
 structure (``free_landing``); every solve writes numbers into the same CSC ``data`` through a permutation
 recorded once, and one Clarabel solver per structure is ``update``d (test_lcvx_socp checks the pattern).
 """
@@ -40,10 +51,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from gnc.guidance.lcvx_model import LcvxProblem, Reference
+from gnc.models.dynamics import P_G0
 
-__all__ = ["NV", "IR", "IV", "IZ", "IU", "IS", "Scales", "LcvxSocp", "SocpResult"]
+__all__ = ["LANDING_ERROR_PENALTY", "NV", "IR", "IV", "IZ", "IU", "IS", "Scales", "LcvxSocp", "SocpResult"]
 
 NV = 11
+#: the soft AoA cone's weight under the landing-error objective, relative to fuel's: the cone's violation
+#: first, then the distance (with fuel's weight a pad "reached" by violating the cone, 1 m/s^2 at one node
+#: costing ~190 m of landing error on Table 2, was preferred to the nearest point that respects it)
+LANDING_ERROR_PENALTY = 100.0
 IR, IV, IZ, IU, IS = 0, 3, 6, 7, 10
 
 
@@ -107,8 +123,11 @@ class LcvxSocp:
         self.free = bool(free_landing)
         self.sc = scales or Scales.for_problem(prob)
         K = prob.K
-        self.n = K * NV + (1 if self.free else 0)
         self.i_d = K * NV
+        self.soft_aoa = bool(prob.aoa_enabled and prob.aoa_penalty > 0.0)
+        self.i_xi = K * NV + (1 if self.free else 0)      # first cone slack (soft AoA only)
+        self.n = self.i_xi + (K if self.soft_aoa else 0)
+        self.stop_gate = bool(prob.stop_thrust_fraction > 0.0 and prob.stop_gate_altitude_m > 0.0)
         self._perm = None
         self.A = None
         self.cones = None
@@ -193,10 +212,15 @@ class LcvxSocp:
         cos_tilt = np.full(K, math.cos(p.tilt_max_rad))
         cos_tilt[-1] = math.cos(p.final_tilt_max_rad)
         R.block(K, [(kk, col(kk, IU), -1.0), (kk, col(kk, IS), cos_tilt)], 0.0, [])
-        R.block(K, [(kk, col(kk, IU + i), -ref.aoa_dir[:, i]) for i in range(3)]
-                + [(kk, col(kk, IS), ref.aoa_cos)], 0.0, [])
+        aoa = [(kk, col(kk, IU + i), -ref.aoa_dir[:, i]) for i in range(3)] + [(kk, col(kk, IS), ref.aoa_cos)]
+        if self.soft_aoa:
+            aoa.append((kk, self.i_xi + kk, -1.0))
+        R.block(K, aoa, 0.0, [])
         R.block(1, [(0, [col(N, IZ)], -1.0)], -math.log(p.m_dry_kg), [])
         n_nonneg = 3 * K + 1
+        if self.soft_aoa:
+            R.block(K, [(kk, self.i_xi + kk, -1.0)], 0.0, [])
+            n_nonneg += K
         if self.free:
             R.block(1, [(0, [self.i_d], 1.0)], d_max / L, [])
             n_nonneg += 1
@@ -212,6 +236,9 @@ class LcvxSocp:
                (3 * kk + 2, col(kk, IS), -1.0), (3 * kk + 2, col(kk, IZ), -mu)]
         b = np.column_stack([1 - mu * (1 + ref.z), -s2 * ref.z, -1 - mu * (1 + ref.z)]).ravel()
         R.block(3 * K, ent, b, [clarabel.SecondOrderConeT(3)] * K)
+        # --- SOC: stopping gate (nodes 1..N whose reference altitude is under the gate; else a void row)
+        if self.stop_gate:
+            self._stop_gate_rows(R, ref)
         # --- SOC: glide slope about the landing point
         tg = math.tan(p.glide_slope_rad)
         ent = [(3 * k, col(k, IR), -1.0), (3 * k, np.full(K - 1, col(N, IR)), 1.0)]
@@ -223,6 +250,24 @@ class LcvxSocp:
             R.block(3, [(0, [self.i_d], -1.0), (1, [col(N, IR + 1)], -1.0), (2, [col(N, IR + 2)], -1.0)],
                     [0.0, -ty, -tz], [clarabel.SecondOrderConeT(3)])
         return R
+
+    def _stop_gate_rows(self, R: _Rows, ref: Reference) -> None:
+        """``V_k^2 <= v_f^2 + 2 a_k h_k`` (``V = -v_x``, ``a_k = f T_max / m_ref,k - g0``) as the rotated cone
+        ``||(2 V, y - z)|| <= y + z``, ``y = 2 a_k``, ``z = h_k + v_f^2 / (2 a_k)``, scaled by 1 / L."""
+        p, sc, K = self.prob, self.sc, self.prob.K
+        L, V = sc.L, sc.V
+        k = np.arange(1, K)
+        a = p.stop_thrust_fraction * p.thrust_max_n * np.exp(-ref.z[1:]) - float(p.params[P_G0])
+        on = (ref.h[1:] < p.stop_gate_altitude_m) & (a > 0.0)
+        a = np.where(on, a, 1.0)
+        c = p.vf_m_s[0] ** 2 / (2.0 * a)
+        one = on.astype(float)
+        col = self.col
+        ent = [(3 * (k - 1), col(k, IR), -one), (3 * (k - 1) + 1, col(k, IV), 2.0 * V / L * one),
+               (3 * (k - 1) + 2, col(k, IR), one)]
+        b = np.column_stack([np.where(on, (2 * a + c) / L, 1.0), np.zeros(K - 1),
+                             np.where(on, (2 * a - c) / L, 0.0)]).ravel()
+        R.block(3 * (K - 1), ent, b, [clarabel.SecondOrderConeT(3)] * (K - 1))
 
     def assemble(self, t_f: float, ref: Reference, d_max: float = 0.0, target_yz=(0.0, 0.0)):
         """Write the numbers of ``(t_f, ref)`` into the fixed CSC pattern; returns ``(A, b)``."""
@@ -250,6 +295,14 @@ class LcvxSocp:
             self.c[self.i_d] = 1.0
         else:
             raise ValueError(f"objective: expected 'fuel' or 'landing-error', got {objective!r}")
+        if self.soft_aoa:
+            self.c[self.i_xi:] = self.prob.aoa_penalty * (LANDING_ERROR_PENALTY if objective == "landing-error" else 1.0)
+
+    def aoa_slack(self, x: np.ndarray) -> np.ndarray:
+        """(K,) the angle-of-attack cone's slack of a solution, m/s^2 (zeros when the cone is hard)."""
+        if not self.soft_aoa:
+            return np.zeros(self.prob.K)
+        return self.sc.A * np.maximum(x[self.i_xi:self.i_xi + self.prob.K], 0.0)
 
     def solve(self, t_f: float, ref: Reference, d_max: float = 0.0, target_yz=(0.0, 0.0)) -> SocpResult:
         t0 = time.perf_counter()

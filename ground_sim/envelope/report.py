@@ -34,6 +34,11 @@ def summarize(spec, rows: list[dict], total: int) -> dict:
             d["landed"] = d.pop("converged")
             d["safe_reasons"] = dict(collections.Counter(str(r.get("safe_reason")) for r in rs
                                                          if r.get("status") == "safe"))
+            # issue 13's target: landed, or (pad out of reach) a soft safe landing at the predicted point
+            d["safe_landings"] = sum(1 for r in rs if r.get("status") == "safe-landing")
+            d["target_met"] = d["landed"] + d["safe_landings"]
+            d["max_safe_climb_m_s"] = max((r["safe_max_climb_m_s"] for r in rs
+                                           if isinstance(r.get("safe_max_climb_m_s"), float)), default=None)
             d["ended_by"] = dict(collections.Counter(str(r.get("ended_by")) for r in rs))
             ign = [r.get("ignitions") for r in rs if isinstance(r.get("ignitions"), int)]
             d["max_ignitions"] = max(ign) if ign else None
@@ -67,13 +72,15 @@ def human_summary(summary: dict) -> str:
             s += (f", {d['converged_passing_check']} pass the re-integration check; median "
                   f"{d['median_iterations']} it, {d['median_solve_time_s'] or float('nan'):.2f} s")
         else:
-            s += f", safe: {sum(d['safe_reasons'].values())}, max ignitions {d['max_ignitions']}"
+            s += (f", {d.get('safe_landings', 0)} soft safe landings at the predicted point (target met "
+                  f"{d.get('target_met', d[key])}/{d['points']}), safe: {sum(d['safe_reasons'].values())}, "
+                  f"max ignitions {d['max_ignitions']}")
         s += "  statuses " + ", ".join(f"{k} {v}" for k, v in sorted(d["statuses"].items()))
         lines.append(s)
     return "\n".join(lines)
 
 
-_COLOURS = {"converged": "tab:green", "landed": "tab:green", "unsettled": "tab:olive", "max-iterations": "tab:orange",
+_COLOURS = {"converged": "tab:green", "landed": "tab:green", "safe-landing": "tab:cyan", "unsettled": "tab:olive", "max-iterations": "tab:orange",
             "budget-exceeded": "tab:purple", "safe": "tab:red", "infeasible": "tab:red", "failed": "black"}
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["EnvelopeInputs", "solve_point", "fly_point", "SOLVE_FUNCTION", "FLY_FUNCTION", "reintegration_defects",
-           "count_ignitions"]
+           "count_ignitions", "safe_landing_metrics"]
 
 SOLVE_FUNCTION = "ground_sim.envelope.runner:solve_point"
 FLY_FUNCTION = "ground_sim.envelope.runner:fly_point"
@@ -185,9 +185,44 @@ def fly_point(inputs: EnvelopeInputs) -> dict:
     ign = ps.get("ignitions")
     if ign is None:
         ign = count_ignitions(res.fsw.telemetry.column("thrust_cmd_vac_n"))
-    return {"status": "landed" if landed else ("safe" if s["final_mode"] == "safe" else s["ended_by"]),
-            "converged": landed, "landed": landed, "ended_by": s["ended_by"], "final_mode": s["final_mode"],
-            "safe_reason": s["safe_reason"], "final_mass_kg": s["final_mass_kg"], "lateral_error_m": lat,
-            "final_speed_m_s": spd, "tilt_at_touchdown_deg": s["tilt_at_touchdown_deg"], "ignitions": int(ign),
-            "guidance_updates": s["guidance_updates"], "guidance_rejected": s["guidance_rejected"],
-            "touchdown_time_s": s["touchdown_time_s"], "sim_wall_s": s["wall_time_s"]}
+    safe = safe_landing_metrics(res, inputs.landing)
+    status = "landed" if landed else ("safe-landing" if safe["safe_soft_at_site"] else
+                                      ("safe" if s["final_mode"] == "safe" else s["ended_by"]))
+    return {"status": status, "converged": landed, "landed": landed, "ended_by": s["ended_by"],
+            "final_mode": s["final_mode"], "safe_reason": s["safe_reason"], "final_mass_kg": s["final_mass_kg"],
+            "lateral_error_m": lat, "final_speed_m_s": spd, "tilt_at_touchdown_deg": s["tilt_at_touchdown_deg"],
+            "ignitions": int(ign), "guidance_updates": s["guidance_updates"],
+            "guidance_rejected": s["guidance_rejected"], "lcvx_plans": s.get("lcvx_plans"),
+            "touchdown_time_s": s["touchdown_time_s"], "sim_wall_s": s["wall_time_s"], **safe}
+
+
+def safe_landing_metrics(res, landing: tuple, tilt_max_deg: float = 5.0) -> dict:
+    """Safe mode's defined landing in one flight (issue 13): the point it predicted (the controller's landing
+    site at the end: the LCvx landing point or the terminal phase's off-pad site), the touchdown's distance from
+    it, the fastest climb after safe mode was entered, and whether it was soft at the predicted point (touchdown
+    within ``landing`` = (distance m, speed m/s) of it, tilt <= ``tilt_max_deg``, a reason recorded, no climb
+    faster than the LCvx planner allows)."""
+    from flight_sw.fallback import LcvxPlanner
+    s = res.summary
+    out = {"safe_site_yz_m": None, "safe_site_miss_m": None, "safe_max_climb_m_s": None,
+           "safe_reachable": None, "safe_soft_at_site": False}
+    t_safe = next((t["t_s"] for t in s["transitions"] if t["to"] == "safe"), None)
+    if t_safe is None:
+        return out
+    cols = list(res.truth_columns)
+    tr = res.truth
+    t = tr[:, cols.index("t_s")]
+    after = t >= t_safe
+    site = [float(v) for v in res.fsw.controller.site_yz_m]
+    out["safe_site_yz_m"] = site
+    out["safe_reachable"] = res.fsw.fallback.planner.reachable
+    out["safe_max_climb_m_s"] = float(np.max(tr[after, cols.index("v_x_m_s")])) if after.any() else None
+    if s["ended_by"] == "touchdown":
+        yz = tr[-1, cols.index("r_y_m"):cols.index("r_z_m") + 1]
+        miss = float(np.hypot(yz[0] - site[0], yz[1] - site[1]))
+        out["safe_site_miss_m"] = miss
+        tilt = s["tilt_at_touchdown_deg"]
+        out["safe_soft_at_site"] = bool(
+            miss <= landing[0] and s["final_speed_m_s"] <= landing[1] and tilt is not None and tilt <= tilt_max_deg
+            and bool(s["safe_reason"]) and out["safe_max_climb_m_s"] <= LcvxPlanner.CLIMB_MAX_M_S)
+    return out
