@@ -231,6 +231,8 @@ class Guidance:
     ptr_weight_min: float = 1e-3
     ptr_weight_max: float = 1e4
     ptr_weight_factor: float = 2.0
+    # PTR: factor of the trust-region weight on the axial thrust columns (gnc.guidance.trust.trust_metric)
+    ptr_trust_thrust_axial: float = 1.0
     # fidelity of a PTR step (unplanned re-integrated defect per unit step): rejected above max, relax under
     ptr_fidelity_max: float = 0.03
     ptr_fidelity_relax: float = 0.005
@@ -268,6 +270,7 @@ class Guidance:
         require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
                  and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
                  "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")
+        require(self.ptr_trust_thrust_axial > 0, "ptr_trust_thrust_axial: must be > 0")
         require(self.ptr_weight_factor >= 1.0 and 0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
                  "ptr: need ptr_weight_factor >= 1 and 0 < ptr_fidelity_relax <= ptr_fidelity_max")
         require(self.stc_latch_after >= 0 and 0 <= self.stc_trigger_margin < 1,

@@ -37,7 +37,6 @@ import time
 
 import numpy as np
 
-from gnc.guidance.backend import SolverInstance
 from gnc.guidance.discretize import Workspace, discretize
 from gnc.guidance.problem import (GuidanceProblem, aoa_linearisation, objective, objective_model, stc_linearisation,
                                   thrust_lower_bounds, usage)
@@ -45,7 +44,8 @@ from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Sub
                                   TrajectoryBuffer, clarabel_subsolution, make_result, snapshot)
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
-from gnc.guidance.trust import accept_ptr, alignment, next_radius, next_weight, stationary, write_cost
+from gnc.guidance.trust import (TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight, stationary,
+                                trust_metric, write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
@@ -64,7 +64,7 @@ class SCvxGuidance:
     def __init__(self, problem: GuidanceProblem):
         self.problem = problem
         K = problem.K
-        self._instances: dict[bool, SolverInstance] = {}
+        self._instances: dict[bool, TrustRegionInstance] = {}
         self._ws = [Workspace(K), Workspace(K)]
         sc = problem.scaling
         self.dx = np.array(sc.x)
@@ -86,6 +86,8 @@ class SCvxGuidance:
         # PTR: the last step and the accepted one before it (scaled X, U, sigma), for their alignment
         self._dz, self._dz_prev = np.zeros(K * (NX + NU) + 1), np.zeros(K * (NX + NU) + 1)
         self._nx, self._nu = np.empty(K), np.empty(K)
+        # PTR: steps are measured in the metric of the trust region (gnc.guidance.trust.trust_metric)
+        self._sqrt_mu = np.sqrt(trust_metric(problem.settings, K)[K * NX:-1].reshape(K, NU))
         self._h_pos = np.empty(K)
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
         self._sig_bounds = (0.0, np.inf)
@@ -114,9 +116,9 @@ class SCvxGuidance:
         self._assemble(self.instance(q0_fixed), self._ws[1], X, U, sigma, Gamma, x0, xf, 1.0)
 
     # ------------------------------------------------------------------ helpers
-    def instance(self, q0_fixed: bool) -> SolverInstance:
+    def instance(self, q0_fixed: bool) -> TrustRegionInstance:
         if q0_fixed not in self._instances:
-            self._instances[q0_fixed] = SolverInstance(self.problem, q0_fixed)
+            self._instances[q0_fixed] = TrustRegionInstance(self.problem, q0_fixed)
         return self._instances[q0_fixed]
 
     def _defects(self, ws: Workspace, X: np.ndarray) -> np.ndarray:
@@ -171,12 +173,15 @@ class SCvxGuidance:
         return out.X, out.U, sub.sigma_hat * sc.sigma, Gc, sub.nu_norm, sub.beta_sum
 
     def _step(self, Xc, Uc, X, U) -> float:
-        """``max_k |dx_k| + |du_k|`` (scaled) between a candidate and the reference."""
+        """``max_k |dx_k| + |du_k|`` (scaled; PTR: ``du`` in the trust-region metric) between a candidate and
+        the reference."""
         dX, dU, nx, nu = self._dX, self._dU, self._nx, self._nu
         np.subtract(Xc, X, out=dX)
         dX /= self.dx
         np.subtract(Uc, U, out=dU)
         dU /= self.problem.scaling.u
+        if self.algorithm == "ptr":
+            dU *= self._sqrt_mu
         nxk = dX.size
         self._dz[:nxk] = dX.ravel()
         self._dz[nxk:-1] = dU.ravel()
@@ -192,7 +197,7 @@ class SCvxGuidance:
         return moved
 
     # ------------------------------------------------------------------ assembly
-    def _assemble(self, inst: SolverInstance, ws: Workspace, X, U, sigma, Gamma, x0, xf, radius):
+    def _assemble(self, inst: TrustRegionInstance, ws: Workspace, X, U, sigma, Gamma, x0, xf, radius):
         """Write the subproblem about ``(X, U, sigma)`` into ``inst``; ``radius`` is the hard radius (paper) or
         the weight of the quadratic trust-region term (ptr)."""
         pr = self.problem

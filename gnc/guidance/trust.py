@@ -12,8 +12,47 @@ from __future__ import annotations
 
 import numpy as np
 
+from gnc.guidance.backend import SolverInstance, trust_columns
 from gnc.guidance.problem import trapezoid_weights, usage, usage_weight
-from gnc.models.dynamics import I_M
+from gnc.models.dynamics import I_M, NU, NX
+
+
+def trust_metric(s, K: int) -> np.ndarray:
+    """Per-column factors of the PTR quadratic trust region, in :func:`gnc.guidance.backend.trust_columns` order
+    (X row-major, U row-major, sigma): 1 everywhere but the axial thrust ``T_x`` (``ptr_trust_thrust_axial``).
+
+    Why the axial thrust is cheaper: the time of flight moves with the *timing* of the burn, a change of
+    O(T_max) at a few nodes, while its gradient per node is small (about 0.015 per scaled T_max on Table 2): a
+    unit metric turns the march into ~1000 iterations of 0.007 s (measured).  ``T_x`` enters the translational
+    dynamics linearly (through ``C_IB(q) T / m``, whose attitude part keeps its own trust term) and the mass flow
+    through |T|; the lateral components drive the unstable attitude dynamics and keep the full weight.
+    Guarded by ``tests/unit/gnc/guidance/test_trust.py``.
+    """
+    xs = np.ones((K, NX))
+    us = np.ones((K, NU))
+    us[:, 0] = s.ptr_trust_thrust_axial
+    return np.concatenate([xs.ravel(), us.ravel(), [1.0]])
+
+
+class TrustRegionInstance(SolverInstance):
+    """A :class:`gnc.guidance.backend.SolverInstance` whose quadratic trust region carries the per-column
+    factors of :func:`trust_metric` (``P = 2 w diag(metric)``)."""
+
+    def __init__(self, problem, q0_fixed: bool):
+        super().__init__(problem, q0_fixed)
+        L = self.layout
+        self.metric = trust_metric(problem.settings, L.st.K)
+        self.metric_x = self.metric[:L.st.K * NX].reshape(L.st.K, NX)
+        self.metric_u = self.metric[L.st.K * NX:-1].reshape(L.st.K, NU)
+        if self.quadratic:       # P's diagonal is stored in column order, which is trust_columns' order
+            assert np.array_equal(self.P.indices, trust_columns(L))
+
+    def set_ptr_weight(self, w: float) -> None:
+        """Weight ``w`` of the quadratic trust-region term: ``P = 2 w diag(metric)``."""
+        if self.quadratic and w != self.ptr_weight:
+            np.multiply(self.metric, 2.0 * w, out=self.P.data)
+            self.ptr_weight = float(w)
+            self._p_dirty = True
 
 
 def next_radius(s, radius: float, rho: float, accepted: bool) -> float:
@@ -74,7 +113,7 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
     The case cost, the sigma * usage term to first order about the reference (see
     :func:`gnc.guidance.problem.objective_model`), ``w_nu s_nu`` and the STC buffer price; then the paper's
     ``w_Delta s_Delta + w_sigma Delta_sigma`` or PTR's ``w |z - z_bar|^2 = w z'z - 2 w z_bar'z + const``
-    (``P = 2 w I`` in :class:`gnc.guidance.backend.SolverInstance`, ``radius`` = w).
+    (``P = 2 w diag(metric)`` in :class:`TrustRegionInstance`, ``radius`` = w).
     """
     L = inst.layout
     c = inst.c
@@ -95,8 +134,8 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
         c[L.ibeta] = pr.settings.stc_buffer_weight
     if ptr:
         inst.set_ptr_weight(radius)
-        c[L.iX] -= 2.0 * radius * Xh
-        c[L.iU] -= 2.0 * radius * Uh
+        c[L.iX] -= 2.0 * radius * inst.metric_x * Xh
+        c[L.iU] -= 2.0 * radius * inst.metric_u * Uh
         c[L.isig] -= 2.0 * radius * sigma / ds
     else:
         c[L.is_D] = w.w_delta

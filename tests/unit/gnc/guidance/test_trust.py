@@ -1,0 +1,45 @@
+"""The PTR trust region (gnc.guidance.trust): per-column metric, and a quadratic term centred on the reference."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from gnc.guidance.backend import trust_columns
+from gnc.guidance.problem import GuidanceProblem
+from gnc.guidance.scvx import SCvxGuidance
+from gnc.models.dynamics import NU, NX
+
+
+def _ptr(**settings):
+    pr = GuidanceProblem.from_files("SCVxTime1", nodes=8)
+    s = dataclasses.replace(pr.settings, algorithm="ptr", **settings)
+    return GuidanceProblem(pr.vehicle, pr.env, pr.scenario, s, pr.case, pr.K)
+
+
+@pytest.mark.parametrize("axial", [1.0, 1e-3])
+def test_quadratic_trust_term_is_centred_on_the_reference_in_its_metric(axial):
+    """``w |z - z_bar|^2_M`` has its minimum at the reference whatever the metric M: the gradient of the trust
+    part of the cost, ``P z + c_tr``, vanishes at ``z_bar`` (a metric on P alone would move the centre)."""
+    pr = _ptr(ptr_trust_thrust_axial=axial)
+    g = SCvxGuidance(pr)
+    x0, q0 = pr.initial_state()
+    w = 0.7
+    sub = g.first_subproblem(x0, q0, radius=w)
+    inst, L = sub.instance, sub.layout
+    cols = trust_columns(L)
+    z_bar = np.concatenate([sub.X_bar.ravel(), sub.U_bar.ravel(), [sub.sigma_bar]])
+    c_trust = sub.c.copy()
+    P = inst.P.toarray()[np.ix_(cols, cols)]
+    sub0 = g.first_subproblem(x0, q0, radius=0.0)        # the case cost and penalties alone
+    c_trust[cols] -= sub0.c[cols]
+    assert np.allclose(P @ z_bar + c_trust[cols], 0.0, atol=1e-12)
+    # the metric: the axial thrust columns carry the factor, everything else the full weight
+    d = np.diag(P) / (2 * w)
+    du = d[pr.K * NX:-1].reshape(pr.K, NU)
+    assert np.allclose(du[:, 0], axial) and np.allclose(du[:, 1:], 1.0)
+    assert np.allclose(d[:pr.K * NX], 1.0) and d[-1] == 1.0
+
+
+def test_metric_is_validated():
+    with pytest.raises(Exception, match="ptr_trust_thrust_axial"):
+        _ptr(ptr_trust_thrust_axial=0.0).settings.validate()
