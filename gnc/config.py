@@ -233,9 +233,11 @@ class Guidance:
     ptr_weight_factor: float = 2.0
     # PTR: factor of the trust-region weight on the axial thrust columns (gnc.guidance.trust.trust_metric)
     ptr_trust_thrust_axial: float = 1.0
+    ptr_trust_translation: float = 1.0     # ... on mass, position, velocity and sigma
     # fidelity of a PTR step (unplanned re-integrated defect per unit step): rejected above max, relax under
     ptr_fidelity_max: float = 0.03
     ptr_fidelity_relax: float = 0.005
+    ptr_defect_progress: float = 0.0   # PTR: also accept a candidate whose defect is under this fraction of the reference's
     solver_tol: float = 1e-6           # Clarabel gap/feasibility tolerances near convergence
     solver_tol_coarse: float = 1e-4    # ... while the SCvx step is still large (first iteration included)
     coarse_step_factor: float = 10.0   # "large": step > coarse_step_factor * tol_step

@@ -45,7 +45,7 @@ from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Sub
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
 from gnc.guidance.trust import (TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight, stationary,
-                                trust_metric, write_cost)
+                                stc_weight, trust_metric, write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
@@ -156,7 +156,7 @@ class SCvxGuidance:
         d = self._defects(ws, X)
         stc_pen = 0.0
         if pr.settings.stc_enable:
-            stc_pen = pr.settings.stc_buffer_weight * float(np.sum(np.maximum(h_stc, 0.0, out=self._h_pos)))
+            stc_pen = stc_weight(pr) * float(np.sum(np.maximum(h_stc, 0.0, out=self._h_pos)))
         d_max = float(np.max(np.abs(d, out=self._d_abs)))
         return cost + w.w_nu * float(np.linalg.norm(d)) + stc_pen, cost, d_max
 
@@ -342,14 +342,14 @@ class SCvxGuidance:
             self._stc(Xc, self._stc_h_cand, candidate=True)
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
             model_c = objective_model(pr, Xc, Uc, sig_c, Gc, sigma, usage(pr, U, Gamma))
-            L_c = model_c + pr.weights.w_nu * nu_norm + pr.settings.stc_buffer_weight * beta_sum * L.st.stc
+            L_c = model_c + pr.weights.w_nu * nu_norm + stc_weight(pr) * beta_sum * L.st.stc
             pred = J_ref - L_c
             actual = J_ref - J_c
             rho = actual / pred if abs(pred) > 1e-12 else (1.0 if actual >= -1e-12 else -1.0)
             step = self._step(Xc, Uc, X, U)
             dsig = abs(sig_c - sigma) / max(sigma, 1e-9)
             if ptr:
-                accepted, fidelity = accept_ptr(s, dmax, nu_norm, step)
+                accepted, fidelity = accept_ptr(s, dmax, nu_norm, step, d_ref)
             else:
                 fidelity, accepted = rho, bool(rho >= s.rho_reject)
             history.append(IterationRecord(it, cost_c, J_c, L_c, rho, accepted, nu_norm, dmax, step, radius,

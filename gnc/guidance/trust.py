@@ -14,7 +14,7 @@ import numpy as np
 
 from gnc.guidance.backend import SolverInstance, trust_columns
 from gnc.guidance.problem import trapezoid_weights, usage, usage_weight
-from gnc.models.dynamics import I_M, NU, NX
+from gnc.models.dynamics import I_M, I_Q, NU, NX
 
 
 def trust_metric(s, K: int) -> np.ndarray:
@@ -29,9 +29,10 @@ def trust_metric(s, K: int) -> np.ndarray:
     Guarded by ``tests/unit/gnc/guidance/test_trust.py``.
     """
     xs = np.ones((K, NX))
+    xs[:, :I_Q] = s.ptr_trust_translation
     us = np.ones((K, NU))
     us[:, 0] = s.ptr_trust_thrust_axial
-    return np.concatenate([xs.ravel(), us.ravel(), [1.0]])
+    return np.concatenate([xs.ravel(), us.ravel(), [s.ptr_trust_translation]])
 
 
 class TrustRegionInstance(SolverInstance):
@@ -55,6 +56,14 @@ class TrustRegionInstance(SolverInstance):
             self._p_dirty = True
 
 
+def stc_weight(pr) -> float:
+    """Price of the AoA buffer beta (Eq. 17) in the subproblem and the merit.  PTR: never below the
+    virtual-control weight -- both are exact penalties, and with weight set 2 (w_nu = 1e5) a 1e3 buffer made
+    violating Eq. 10 by 80 m/s of ``c_alpha`` cheaper than a 1e-3 defect (set 2: 0/8 converged, measured)."""
+    s = pr.settings
+    return max(s.stc_buffer_weight, pr.weights.w_nu) if s.algorithm == "ptr" else s.stc_buffer_weight
+
+
 def next_radius(s, radius: float, rho: float, accepted: bool) -> float:
     """Paper loop: the hard radius after the ratio test -- halved on rejection or poor agreement
     (``rho < rho_shrink``), doubled on good agreement (``rho > rho_grow``)."""
@@ -71,14 +80,15 @@ def alignment(dz: np.ndarray, dz_prev: np.ndarray) -> float:
     return float(dz @ dz_prev) / n if n > 0.0 else 0.0
 
 
-def accept_ptr(s, dmax: float, nu_norm: float, step: float) -> tuple[bool, float]:
+def accept_ptr(s, dmax: float, nu_norm: float, step: float, d_ref: float = 0.0) -> tuple[bool, float]:
     """PTR acceptance: ``(accepted, fidelity)``.  The trust region is there to keep the linear model valid, so
     a step is judged by its own linearisation error -- the candidate's worst re-integrated defect less what the
     subproblem planned (its virtual control), per unit of step -- not by the merit, whose defect term turns
     over with every step.  A candidate already feasible to ``tol_virtual`` is accepted whatever its step."""
     unplanned = max(dmax - nu_norm, 0.0)
     fidelity = unplanned / max(step, 1e-12)
-    ok = bool(np.isfinite(dmax) and (fidelity <= s.ptr_fidelity_max or unplanned < s.tol_virtual))
+    ok = bool(np.isfinite(dmax) and (fidelity <= s.ptr_fidelity_max or unplanned < s.tol_virtual
+                                      or dmax < s.ptr_defect_progress * d_ref))
     return ok, fidelity
 
 
@@ -131,7 +141,7 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
         c[L.isig] += w_u * usage(pr, U, Gamma)
     c[L.is_nu] = w.w_nu
     if L.st.stc:
-        c[L.ibeta] = pr.settings.stc_buffer_weight
+        c[L.ibeta] = stc_weight(pr)
     if ptr:
         inst.set_ptr_weight(radius)
         c[L.iX] -= 2.0 * radius * inst.metric_x * Xh
