@@ -247,6 +247,9 @@ class Guidance:
     # Lossless Time/Mass cases: Gamma enters no cost, so nothing keeps Gamma = |T| (Eq. 27 slack) -- a small
     # price on int Gamma dt makes the relaxation tight without moving the optimum measurably
     lossless_tightening_weight: float = 1.0e-3
+    # PTR, lossless cases: weight per node of the exact gap penalty sum_k Gamma_k - (T_bar_k/|T_bar_k|) . T_k >= 0
+    # (gnc.guidance.trust.write_cost; 0 disables it; tests/unit/gnc/guidance/test_lossless_gap.py)
+    lossless_gap_weight: float = 1.0e-1
     # Eq. 12 / 18 lower bound raised, node by node, to the engine's deep-throttle floor net of back pressure,
     # T_vac_min - A_e P_amb(h_k) at the reference altitude (an engine that stays lit; off = the paper's T_min)
     throttle_floor: bool = False
@@ -273,6 +276,7 @@ class Guidance:
         require(self.stc_latch_after >= 0 and 0 <= self.stc_trigger_margin < 1,
                  "stc_latch_after must be >= 0 and stc_trigger_margin in [0, 1)")
         require(self.integration_substeps >= 1, "integration_substeps: must be >= 1")
+        require(self.lossless_gap_weight >= 0, "lossless_gap_weight: must be >= 0")
         require(self.solver_method in ("qdldl", "faer"),
                  f"solver_method: unknown Clarabel method {self.solver_method!r} (expected 'qdldl' or 'faer')")
 

@@ -98,6 +98,31 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
         c[L.iX] -= 2.0 * radius * Xh
         c[L.iU] -= 2.0 * radius * Uh
         c[L.isig] -= 2.0 * radius * sigma / ds
+        if L.iG.size and pr.settings.lossless_gap_weight:
+            write_gap_penalty(c, L, U, pr.settings.lossless_gap_weight)
     else:
         c[L.is_D] = w.w_delta
         c[L.idsig] = w.w_delta_sigma
+
+
+def write_gap_penalty(c: np.ndarray, L, U: np.ndarray, weight: float) -> None:
+    """PTR, lossless cases: add the exact penalty of the Eq. 27 relaxation gap to the cost vector ``c``.
+
+    ``weight * sum_k (Gamma_k - d_k . T_k)`` (scaled), ``d_k = T_bar_k / |T_bar_k|`` the reference thrust direction:
+    >= 0 since ``d_k . T_k <= |T_k| <= Gamma_k``, zero iff ``Gamma_k = |T_k|`` along ``d_k``; its first-order change
+    along a tight step is ``(T_hat - d) . dT = 0`` at convergence, so it does not move the optimum.  Without it the
+    cone ``|T| <= Gamma`` has only the case cost's small price as its dual, and an interior-point solve stopped at
+    complementarity ``mu`` leaves ``Gamma - |T| ~ mu / price`` (7e-3 T_max on the non-dimensional LosslessMass1);
+    with it the gap is ``<= mu / weight`` (tests/unit/gnc/guidance/test_lossless_gap.py).
+
+    Parameters
+    ----------
+    c : the cost vector of the subproblem (written in place).
+    L : its layout (``iG``, ``iU``).
+    U : (K, 3) physical reference thrust ``T_bar``.
+    weight : the penalty weight per node (``lossless_gap_weight``).
+    """
+    c[L.iG] += weight
+    n = np.sqrt(np.einsum("ij,ij->i", U, U))
+    lit = n > 0.0
+    c[L.iU[lit]] -= (weight / n[lit])[:, None] * U[lit]
