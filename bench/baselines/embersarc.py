@@ -7,7 +7,7 @@ again every iteration -- solved by ECOS, and a fixed-weight loop
 
     min  w_sigma sigma + w_nu |nu|_1 + w_delta delta + w_sigma_tr s_sigma
     s.t. FOH dynamics + nu,  boundary states,  m >= m_dry,  glide slope,  tilt,  |omega| <= omega_max,
-         gimbal,  |T| <= T_max,  T_min <= (T_bar / |T_bar|) . T,
+         gimbal,  |T| <= T_max,  T_min <= (T_bar / |T_bar|) . T,  T_lateral[K-1] = 0 (``final_thrust_axial``),
          | sum_k |x_k - x_bar_k|^2 + |u_k - u_bar_k|^2 |_1 <= delta,  |sigma - sigma_bar| <= s_sigma
 
 with ``w_delta`` multiplied by 1.5 every iteration, stopped when ``delta < 1e-3``, ``s_sigma < 1e-3`` and
@@ -45,6 +45,9 @@ class EmbersArcResult:
     t_cvxpy_s: float            # build + canonicalisation (CVXPY's compile) per the whole run
     t_solver_s: float           # ECOS's own time
     history: list = field(default_factory=list, repr=False)
+    X: np.ndarray | None = field(default=None, repr=False)     # the last iterate (physical)
+    U: np.ndarray | None = field(default=None, repr=False)
+    w_delta: float = W_DELTA                                   # the trust-region weight it ended with
 
 
 def _rhs(y, tau, u0, u1, sigma, cax, p, f, A, B):
@@ -117,6 +120,8 @@ def build(pr, Xb, Ub, sb, model, x0, xf, q0_fixed, w_delta):
                     + (S[k] * ds / dx) * sig + z[k] / dx + nu[k])
     pin = initial_condition_states(q0_fixed)
     cons += [X[0, pin] == x0[pin] / dx[pin], X[K - 1, I_R:] == xf[I_R:] / dx[I_R:]]
+    if scen.final_thrust_axial:   # EmbersArc: U[1:3, K-1] = 0 (without it t_f falls below the problem's: 3.697)
+        cons += [U[K - 1, 1:] == 0.0]
     cons += [X[:, I_M] >= veh.mass.dry_mass_kg / dx[I_M]]
     tg = np.tan(np.radians(scen.glide_slope_deg))
     tilt = np.sqrt((1.0 - np.cos(np.radians(veh.limits.tilt_max_deg))) / 2.0)
@@ -135,16 +140,21 @@ def build(pr, Xb, Ub, sb, model, x0, xf, q0_fixed, w_delta):
     return cp.Problem(obj, cons), (X, U, sig, delta, s_sig, nu)
 
 
-def solve(pr, max_iterations: int = 30, progress=None) -> EmbersArcResult:
-    """The loop from gnc's cold guess of ``pr`` (min time, whatever the case's cost)."""
+def solve(pr, max_iterations: int = 30, progress=None, start=None, w_delta: float = W_DELTA,
+          growth: float = 1.5, stop: bool = True) -> EmbersArcResult:
+    """The loop from gnc's cold guess of ``pr`` (min time, whatever the case's cost), or from ``start`` =
+    ``(X, U, sigma)``; ``w_delta`` multiplied by ``growth`` every iteration; ``stop=False`` runs all
+    ``max_iterations`` (the held-weight continuation of :func:`bench_embersarc`)."""
     say = progress or (lambda *_: None)
     t_start = time.perf_counter()
     x0, q0_fixed = pr.initial_state()
     xf = pr.final_state()
-    Xb, Ub, sb = cold_guess(x0, xf, pr.K, pr.scenario.tof_guess_s, pr.env.g0_m_s2, pr.vehicle.mass.dry_mass_kg,
-                            q0_fixed, pr.vehicle.engine.thrust_max_n)
+    if start is None:
+        Xb, Ub, sb = cold_guess(x0, xf, pr.K, pr.scenario.tof_guess_s, pr.env.g0_m_s2,
+                                pr.vehicle.mass.dry_mass_kg, q0_fixed, pr.vehicle.engine.thrust_max_n)
+    else:
+        Xb, Ub, sb = (np.array(start[0]), np.array(start[1]), float(start[2]))
     cax = np.full(pr.K, pr.vehicle.aero.c_ax)
-    w_delta = W_DELTA
     t_disc = t_cvx = t_sol = 0.0
     hist = []
     status = "max-iterations"
@@ -168,17 +178,20 @@ def solve(pr, max_iterations: int = 30, progress=None) -> EmbersArcResult:
         hist.append(dict(it=it, sigma_s=sb, delta=float(delta.value), s_sigma=float(s_sig.value), nu=nu1,
                          t_discretize=t1 - t0, t_cvxpy_solve=t2 - t1, status=prob.status))
         say(f"embersarc-style it {it}: t_f {sb:.4f}, delta {float(delta.value):.1e}, nu {nu1:.1e}")
-        w_delta *= 1.5
-        if float(delta.value) < TOL_DELTA and float(s_sig.value) < TOL_SIGMA and nu1 < TOL_NU:
+        w_delta *= growth
+        if stop and float(delta.value) < TOL_DELTA and float(s_sig.value) < TOL_SIGMA and nu1 < TOL_NU:
             status = "converged"
             break
     return EmbersArcResult(status, len(hist), sb, float(Xb[-1, I_M]), time.perf_counter() - t_start, t_disc, t_cvx,
-                           t_sol, hist)
+                           t_sol, hist, Xb, Ub, w_delta)
 
 
 # ============================================================================================ bench entry
 PROBLEM_DIR = ("gnc", "data", "problems", "szmuk2018")
 EMBERSARC_ITERATIONS = 15      # iterations of the public implementation on this problem (issue 12 / 14)
+# its stop is a stall, not an optimum (gnc/data/problems/szmuk2018/scenario.toml): from there, this many more
+# iterations with w_delta held at HOLD_W_DELTA (no 1.5x growth) show t_f still falling
+HOLD_ITERATIONS, HOLD_W_DELTA = 8, 1e-2
 
 
 def problem_files():
@@ -220,11 +233,16 @@ def bench_embersarc(quick: bool, K: int = 50, case: str = "SCVxTime1", reps: int
     c0 = time.process_time()
     ref = solve(pr, max_iterations=40, progress=say)
     full = time.process_time() - c0
+    held = solve(pr, max_iterations=HOLD_ITERATIONS, progress=say, start=(ref.X, ref.U, ref.sigma_s),
+                 w_delta=HOLD_W_DELTA, growth=1.0, stop=False)
     note = (f"CPU times; the reference ran {ref.iterations} iterations ({ref.status}, t_f {ref.sigma_s:.4f}; the "
-            f"public implementation: {EMBERSARC_ITERATIONS}, 3.7711)")
+            f"public implementation: {EMBERSARC_ITERATIONS}, 3.7711); its stop is a stall of its 1.5x weight "
+            f"growth: {HOLD_ITERATIONS} more iterations at w_delta {HOLD_W_DELTA:g} held take t_f to "
+            f"{held.sigma_s:.4f}")
     return dict(available=True, K=K, case=case, ours_cpu_s=cpu_ours, ours_iterations=ours[0]["iterations"],
                 ours_status=ours[0]["status"], ours_tof=ours[0]["sigma_s"], reference_cpu_s=full,
                 reference=dict(status=ref.status, iterations=ref.iterations, tof=ref.sigma_s, wall_s=ref.wall_s,
                                t_discretize_s=ref.t_discretize_s, t_cvxpy_s=ref.t_cvxpy_s,
-                               t_solver_s=ref.t_solver_s),
+                               t_solver_s=ref.t_solver_s, tof_held=held.sigma_s,
+                               held_iterations=held.iterations),
                 speedup=full / cpu_ours, note=note)

@@ -98,8 +98,8 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
         c[L.iX] -= 2.0 * radius * Xh
         c[L.iU] -= 2.0 * radius * Uh
         c[L.isig] -= 2.0 * radius * sigma / ds
-        if L.iG.size and pr.settings.lossless_gap_weight:
-            write_gap_penalty(c, L, U, pr.settings.lossless_gap_weight)
+        if L.iG.size and pr.settings.lossless_gap_weight:     # scaled with w: Clarabel's gap is relative
+            write_gap_penalty(c, L, U, pr.settings.lossless_gap_weight * max(1.0, radius / pr.settings.ptr_weight))
     else:
         c[L.is_D] = w.w_delta
         c[L.idsig] = w.w_delta_sigma
@@ -113,7 +113,10 @@ def write_gap_penalty(c: np.ndarray, L, U: np.ndarray, weight: float) -> None:
     along a tight step is ``(T_hat - d) . dT = 0`` at convergence, so it does not move the optimum.  Without it the
     cone ``|T| <= Gamma`` has only the case cost's small price as its dual, and an interior-point solve stopped at
     complementarity ``mu`` leaves ``Gamma - |T| ~ mu / price`` (7e-3 T_max on the non-dimensional LosslessMass1);
-    with it the gap is ``<= mu / weight`` (tests/unit/gnc/guidance/test_lossless_gap.py).
+    with it the gap is ``<= mu / weight``.  Clarabel's tolerances are relative to the objective, which the
+    quadratic trust term inflates as ``w`` grows, so :func:`write_cost` passes ``lossless_gap_weight *
+    max(1, w / ptr_weight)`` (Table 2 LosslessTime2 at w = 4096: gap 4.0e-3 -> 6.6e-5 T_max;
+    tests/unit/gnc/guidance/test_lossless_gap.py).
 
     Parameters
     ----------
