@@ -87,6 +87,8 @@ class FlightSoftware:
         # sensor intake
         self._sens = np.zeros(SensorData.SIZE)
         self._good = np.zeros(SensorData.SIZE)
+        self._sens_finite = np.zeros(SensorData.SIZE, dtype=bool)    # np.isfinite outputs: no allocation per tick
+        self._cmd_finite = np.zeros(NCMD, dtype=bool)
         self._have_good = False
         self._bad_run = 0
         self._at_rest_s = 0.0
@@ -217,7 +219,7 @@ class FlightSoftware:
         except Exception:                     # noqa: BLE001
             self.faults["sensor-unreadable"] += 1
             return False
-        if not np.all(np.isfinite(buf)):
+        if not np.isfinite(buf, out=self._sens_finite).all():
             self.faults["sensor-nan"] += 1
             return False
         if buf[S_VALID] < 0.5:
@@ -284,7 +286,8 @@ class FlightSoftware:
                 ctl.fins = True
                 out = ctl.tick_vector(s, self._safe_thrust(s))
             if out is not None:
-                if np.all(np.isfinite(out)):
+                if (np.isfinite(out, out=self._cmd_finite).all() if out.shape == self._cmd_finite.shape
+                        else np.all(np.isfinite(out))):
                     cmd[:] = out
                     self._sat_accum |= int(ctl.tel[T_FLAGS])
                 else:

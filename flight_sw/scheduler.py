@@ -97,16 +97,17 @@ class Scheduler:
         """Run the tasks due at the current tick; return the foreground cycle time (wall, s)."""
         k = self.tick_count
         cycle = 0.0
+        clock = self.clock
         for task in self.tasks:
-            if not task.due(k):
+            if k < task.offset or (k - task.offset) % task.divisor:      # not Task.due(k): no call per task
                 continue
-            t0 = self.clock()
+            t0 = clock()
             try:
                 task.func(k)
             except Exception as exc:      # noqa: BLE001 -- the loop must survive any task failure
                 task.errors += 1
                 task.last_error = f"{type(exc).__name__}: {exc}"
-            dt = self.clock() - t0
+            dt = clock() - t0
             task.runs += 1
             task.last_s = dt
             task.total_s += dt

@@ -84,6 +84,45 @@ def finite_vector(record: str, name: str, value, n: int) -> tuple:
     return tuple(out)
 
 
+def finite_floats(value, n: int) -> tuple | None:
+    """``value`` as a tuple of ``n`` Python floats when it already is a tuple, list or float64 array of ``n``
+    finite floats, else None -- the fast path of the records' validation (no call per element); on None
+    :func:`finite_vector` runs and names the bad element.  Accepts exactly what :func:`finite_vector` accepts
+    of these types, with the same result (tests/unit/gnc/test_interfaces.py::test_fast_path_matches_checks).
+    """
+    tv = type(value)
+    if tv is np.ndarray:
+        if value.dtype != np.float64 or value.size != n:
+            return None
+        seq = value.reshape(-1).tolist()
+    elif tv is tuple or tv is list:
+        if len(value) != n:
+            return None
+        seq = value
+        for v in seq:
+            if type(v) is not float:          # float64 elements are converted, anything else: full check
+                if not all(type(x) is float or type(x) is np.float64 for x in value):
+                    return None
+                seq = [float(x) for x in value]
+                break
+    else:
+        return None
+    total = 0.0
+    for v in seq:
+        total += v * 0.0              # nan for a nan or an infinity, 0.0 otherwise
+    if total != 0.0:
+        return None
+    return seq if type(seq) is tuple else tuple(seq)
+
+
+def finite_float(value) -> float | None:
+    """``value`` as a Python float when it already is a finite float / float64, else None (fast path of
+    :func:`finite_scalar`, same result)."""
+    if (type(value) is float or type(value) is np.float64) and value * 0.0 == 0.0:
+        return float(value)
+    return None
+
+
 def _flat_size(layout) -> int:
     return sum(n for _, n, _ in layout)
 
@@ -116,10 +155,28 @@ class ActuatorCommand:
     SIZE = 8
 
     def __post_init__(self):
+        if self._fast_checked():
+            return
         rec = "ActuatorCommand"
         for name in ("t_s", "thrust_n", "gimbal_y_rad", "gimbal_z_rad"):
             object.__setattr__(self, name, finite_scalar(rec, name, getattr(self, name)))
         object.__setattr__(self, "fin_rad", finite_vector(rec, "fin_rad", self.fin_rad, 4))
+
+    def _fast_checked(self) -> bool:
+        """Every field already a finite float (the flight software's case, once per tick): stored as Python
+        floats, True; else False and the full check of ``__post_init__`` runs (and names a bad field)."""
+        t, T, gy, gz = (finite_float(self.t_s), finite_float(self.thrust_n), finite_float(self.gimbal_y_rad),
+                        finite_float(self.gimbal_z_rad))
+        fins = finite_floats(self.fin_rad, 4)
+        if t is None or T is None or gy is None or gz is None or fins is None:
+            return False
+        set_ = object.__setattr__
+        set_(self, "t_s", t)
+        set_(self, "thrust_n", T)
+        set_(self, "gimbal_y_rad", gy)
+        set_(self, "gimbal_z_rad", gz)
+        set_(self, "fin_rad", fins)
+        return True
 
     def to_array(self, out: np.ndarray | None = None) -> np.ndarray:
         """Flat float64 array in ``LAYOUT`` order: ``[t, thrust, gimbal_y, gimbal_z, fin1..fin4]``."""
@@ -156,6 +213,8 @@ class SensorData:
     QUAT_NORM_TOL = 1e-6
 
     def __post_init__(self):
+        if self._fast_checked():
+            return
         rec = "SensorData"
         for name in ("t_s", "m_kg"):
             object.__setattr__(self, name, finite_scalar(rec, name, getattr(self, name)))
@@ -174,6 +233,26 @@ class SensorData:
         if not isinstance(v, (bool, np.bool_)):
             raise InterfaceError(f"{rec}.valid: expected true/false, got {v!r}")
         object.__setattr__(self, "valid", bool(v))
+
+    def _fast_checked(self) -> bool:
+        """Finite floats, a positive mass, a unit quaternion and a bool flag (the plant's case, once per
+        tick): stored, True; else False and the full check of ``__post_init__`` runs (and names the field)."""
+        t, m = finite_float(self.t_s), finite_float(self.m_kg)
+        r, v = finite_floats(self.r_I_m, 3), finite_floats(self.v_I_m_s, 3)
+        q, w = finite_floats(self.q_BI, 4), finite_floats(self.omega_B_rad_s, 3)
+        if (t is None or m is None or r is None or v is None or q is None or w is None or not m > 0.0
+                or type(self.valid) is not bool):
+            return False
+        if abs(math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) - 1.0) > self.QUAT_NORM_TOL:
+            return False
+        set_ = object.__setattr__
+        set_(self, "t_s", t)
+        set_(self, "m_kg", m)
+        set_(self, "r_I_m", r)
+        set_(self, "v_I_m_s", v)
+        set_(self, "q_BI", q)
+        set_(self, "omega_B_rad_s", w)
+        return True
 
     def to_array(self, out: np.ndarray | None = None) -> np.ndarray:
         """Flat float64 array in ``LAYOUT`` order: ``[t, m, r(3), v(3), q(4), omega(3), valid]``."""

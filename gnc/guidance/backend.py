@@ -96,6 +96,9 @@ class SolverInstance:
         self.solver = None
         self.setups = 0
         self._p_dirty = True
+        # iterative-refinement stop (reltol, abstol) used instead of refinement_tolerances() at every solve,
+        # None: that rule (bench/solver_study.py sets it to study a setting on the whole loop)
+        self.refinement: tuple[float, float] | None = None
 
     def set_ptr_weight(self, w: float) -> None:
         """Weight of the quadratic trust-region term (``P = 2 w I`` on :func:`trust_columns`)."""
@@ -108,7 +111,7 @@ class SolverInstance:
         self.settings.time_limit = max(time_limit, 1e-3)
         if tol is not None:
             self.settings.tol_gap_abs = self.settings.tol_gap_rel = self.settings.tol_feas = tol
-            rel, ab = refinement_tolerances(tol, "ptr" if self.quadratic else "paper")
+            rel, ab = self.refinement or refinement_tolerances(tol, "ptr" if self.quadratic else "paper")
             self.settings.iterative_refinement_reltol, self.settings.iterative_refinement_abstol = rel, ab
         if self.solver is None or not self.solver.is_data_update_allowed():
             self.solver = clarabel.DefaultSolver(self.P, self.c, self.A, self.b, self.cones, self.settings)
