@@ -15,7 +15,9 @@ with ``w_delta`` multiplied by 1.5 every iteration, stopped when ``delta < 1e-3`
 non-dimensional problem).  Here it runs on gnc's problem definition (the on-board model of
 :mod:`gnc.models.dynamics`, called from Python in the odeint right-hand side), from gnc's own cold guess -- so against ``SCvxGuidance`` on the same problem the comparison is the loop
 machinery: discretisation, problem construction, solver.  It is a reference, not a product: nothing imports it
-but the bench.
+but the bench.  Its stop is a stall of the 1.5x weight growth, not an optimum (the steps shrink geometrically):
+:func:`bench_embersarc` also reports ``tof_held``, t_f after a few more iterations with the weight held
+(gnc/data/problems/szmuk2018/scenario.toml has the numbers).
 """
 from __future__ import annotations
 
@@ -206,7 +208,8 @@ def bench_embersarc(quick: bool, K: int = 50, case: str = "SCVxTime1", reps: int
     """Ours (PTR, cold solves, CPU time) against the EmbersArc-style loop on the non-dimensional problem at
     ``K``.
 
-    Full mode runs the reference loop to its end; quick mode does not run it."""
+    Full mode runs the reference loop to its end (timed), then ``HOLD_ITERATIONS`` more with the weight held
+    (untimed: ``reference.tof_held``); quick mode does not run it."""
     say = progress or (lambda *_: None)
     files = problem_files()
     if quick:

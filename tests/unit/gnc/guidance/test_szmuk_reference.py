@@ -44,5 +44,5 @@ def test_min_time_plan_is_feasible_in_the_reference_problem(min_time):
     assert np.max(ea.interval_defects(X, U, r.tof_s)) < 1e-6
     v = ea.violations(X, U)
     assert max(v.values()) < 1e-6, v
-    # the time is spent against its limits: glide slope or thrust at a bound somewhere (not a slack plan)
-    assert min(-v["glide_slope"], -v["thrust_max"]) < 1e-6
+    # a minimum-time plan flies at full thrust somewhere (the defect check above fails for t_f 0.1 % off)
+    assert -v["thrust_max"] < 1e-6
