@@ -231,9 +231,13 @@ class Guidance:
     ptr_weight_min: float = 1e-3
     ptr_weight_max: float = 1e4
     ptr_weight_factor: float = 2.0
+    # PTR: factor of the trust-region weight on the axial thrust columns (gnc.guidance.trust.trust_metric)
+    ptr_trust_thrust_axial: float = 1.0
+    ptr_trust_translation: float = 1.0     # ... on mass, position, velocity and sigma
     # fidelity of a PTR step (unplanned re-integrated defect per unit step): rejected above max, relax under
     ptr_fidelity_max: float = 0.03
     ptr_fidelity_relax: float = 0.005
+    ptr_defect_progress: float = 0.0   # PTR: also accept a candidate whose defect is under this fraction of the reference's
     solver_tol: float = 1e-6           # Clarabel gap/feasibility tolerances near convergence
     solver_tol_coarse: float = 1e-4    # ... while the SCvx step is still large (first iteration included)
     coarse_step_factor: float = 10.0   # "large": step > coarse_step_factor * tol_step
@@ -247,6 +251,9 @@ class Guidance:
     # Lossless Time/Mass cases: Gamma enters no cost, so nothing keeps Gamma = |T| (Eq. 27 slack) -- a small
     # price on int Gamma dt makes the relaxation tight without moving the optimum measurably
     lossless_tightening_weight: float = 1.0e-3
+    # PTR, lossless cases: weight per node of the exact gap penalty sum_k Gamma_k - (T_bar_k/|T_bar_k|) . T_k >= 0
+    # (gnc.guidance.trust.write_cost; 0 disables it; tests/unit/gnc/guidance/test_lossless_gap.py)
+    lossless_gap_weight: float = 1.0e-1
     # Eq. 12 / 18 lower bound raised, node by node, to the engine's deep-throttle floor net of back pressure,
     # T_vac_min - A_e P_amb(h_k) at the reference altitude (an engine that stays lit; off = the paper's T_min)
     throttle_floor: bool = False
@@ -268,11 +275,13 @@ class Guidance:
         require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
                  and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
                  "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")
+        require(self.ptr_trust_thrust_axial > 0, "ptr_trust_thrust_axial: must be > 0")
         require(self.ptr_weight_factor >= 1.0 and 0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
                  "ptr: need ptr_weight_factor >= 1 and 0 < ptr_fidelity_relax <= ptr_fidelity_max")
         require(self.stc_latch_after >= 0 and 0 <= self.stc_trigger_margin < 1,
                  "stc_latch_after must be >= 0 and stc_trigger_margin in [0, 1)")
         require(self.integration_substeps >= 1, "integration_substeps: must be >= 1")
+        require(self.lossless_gap_weight >= 0, "lossless_gap_weight: must be >= 0")
         require(self.solver_method in ("qdldl", "faer"),
                  f"solver_method: unknown Clarabel method {self.solver_method!r} (expected 'qdldl' or 'faer')")
 
