@@ -223,6 +223,7 @@ class FallbackPlans:
         self.handed_over = False      # safe mode: the terminal phase flies the rest
         self.handover_note = ""
         self.safe_requested = False   # safe mode's landing plan asked for at least once
+        self.safe_plan_flown = False   # ... and flown (the first tick on it seeds the attitude prefilter)
 
     def in_force(self, t: float, store):
         """The table flown at ``t`` (or None), and :attr:`flying` set to say which."""
@@ -287,6 +288,9 @@ class FallbackPlans:
         mine = lc.has_plan and lc.objective == "landing-error"
         above = s[S_R] > ctl.control.terminal.altitude_m
         if mine and t <= lc.table.t_end_s and above:
+            if not self.safe_plan_flown:      # turned into at the prefilter's rate, not stepped into
+                ctl.seed_prefilter(s)         # (from a 20 km start the step lost control in 0.6 s)
+                self.safe_plan_flown = True
             ctl.fins = True
             return ctl.tick_plan(s, lc.table)
         if not mine and not self.safe_requested:

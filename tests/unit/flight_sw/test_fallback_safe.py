@@ -35,6 +35,9 @@ class RecordingController:
         self.laws.append("terminal")
         return np.zeros(1)
 
+    def seed_prefilter(self, s):
+        self.laws.append("seed")
+
     def tick_plan(self, s, table):
         self.laws.append("plan")
         return np.zeros(1)
