@@ -68,8 +68,11 @@ class LcvxPlanner:
     AOA_PENALTY = 1.0
     FLY_DEFECTS = (5.0, 1.0, 5.0)   # m, m/s, kg: an unsettled plan within these is flown (flyable)
 
-    #: the stopping gate (lcvx_socp) is imposed below this many terminal altitudes
+    #: the stopping gate (lcvx_socp) is imposed below this many terminal altitudes, with this share of the
+    #: terminal phase's thrust fraction: a plan riding the gate at the terminal phase's full share leaves it no
+    #: margin (envelope points 5 and 9 touched down at 22 and 10.7 m/s; at 0.8 of it, at 1.5 m/s)
     GATE_ALTITUDES = 3.0
+    GATE_MARGIN = 0.8
 
     def __init__(self, problem, capacity: int, clock=time.perf_counter, floor: bool = True, aoa: bool = True,
                  terminal=None):
@@ -77,7 +80,8 @@ class LcvxPlanner:
         self.floor = floor
         self.aoa = bool(aoa and problem.settings.stc_enable)
         # the terminal phase's landability (its thrust share) at every node under the gate altitude
-        self.stop_gate = ((float(terminal.thrust_fraction), self.GATE_ALTITUDES * float(terminal.altitude_m))
+        self.stop_gate = ((self.GATE_MARGIN * float(terminal.thrust_fraction),
+                           self.GATE_ALTITUDES * float(terminal.altitude_m))
                           if terminal is not None and terminal.enabled else (0.0, 0.0))
         self.table = PlanTable(max(capacity, problem.K))
         self.clock = clock

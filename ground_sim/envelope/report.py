@@ -36,6 +36,7 @@ def summarize(spec, rows: list[dict], total: int) -> dict:
                                                          if r.get("status") == "safe"))
             # issue 13's target: landed, or (pad out of reach) a soft safe landing at the predicted point
             d["safe_landings"] = sum(1 for r in rs if r.get("status") == "safe-landing")
+            d["off_pad_landings"] = sum(1 for r in rs if r.get("status") == "off-pad-landing")
             d["target_met"] = d["landed"] + d["safe_landings"]
             d["max_safe_climb_m_s"] = max((r["safe_max_climb_m_s"] for r in rs
                                            if isinstance(r.get("safe_max_climb_m_s"), float)), default=None)
@@ -73,14 +74,15 @@ def human_summary(summary: dict) -> str:
                   f"{d['median_iterations']} it, {d['median_solve_time_s'] or float('nan'):.2f} s")
         else:
             s += (f", {d.get('safe_landings', 0)} soft safe landings at the predicted point (target met "
-                  f"{d.get('target_met', d[key])}/{d['points']}), safe: {sum(d['safe_reasons'].values())}, "
+                  f"{d.get('target_met', d[key])}/{d['points']}), {d.get('off_pad_landings', 0)} soft off-pad "
+                  f"landings, safe: {sum(d['safe_reasons'].values())}, "
                   f"max ignitions {d['max_ignitions']}")
         s += "  statuses " + ", ".join(f"{k} {v}" for k, v in sorted(d["statuses"].items()))
         lines.append(s)
     return "\n".join(lines)
 
 
-_COLOURS = {"converged": "tab:green", "landed": "tab:green", "safe-landing": "tab:cyan", "unsettled": "tab:olive", "max-iterations": "tab:orange",
+_COLOURS = {"converged": "tab:green", "landed": "tab:green", "safe-landing": "tab:cyan", "off-pad-landing": "tab:blue", "unsettled": "tab:olive", "max-iterations": "tab:orange",
             "budget-exceeded": "tab:purple", "safe": "tab:red", "infeasible": "tab:red", "failed": "black"}
 
 

@@ -186,8 +186,12 @@ def fly_point(inputs: EnvelopeInputs) -> dict:
     if ign is None:
         ign = count_ignitions(res.fsw.telemetry.column("thrust_cmd_vac_n"))
     safe = safe_landing_metrics(res, inputs.landing)
-    status = "landed" if landed else ("safe-landing" if safe["safe_soft_at_site"] else
-                                      ("safe" if s["final_mode"] == "safe" else s["ended_by"]))
+    soft = safe["safe_soft_at_site"]
+    # issue 13's exception to "landed": soft at the point the LCvx landing-error plan predicted, the pad proven
+    # out of reach by it; a soft landing at the terminal phase's own off-pad site is recorded apart
+    status = "landed" if landed else (
+        "safe-landing" if soft and safe["safe_by"] == "lcvx" and safe["safe_reachable"] is False else
+        "off-pad-landing" if soft else ("safe" if s["final_mode"] == "safe" else s["ended_by"]))
     return {"status": status, "converged": landed, "landed": landed, "ended_by": s["ended_by"],
             "final_mode": s["final_mode"], "safe_reason": s["safe_reason"], "final_mass_kg": s["final_mass_kg"],
             "lateral_error_m": lat, "final_speed_m_s": spd, "tilt_at_touchdown_deg": s["tilt_at_touchdown_deg"],
@@ -198,14 +202,14 @@ def fly_point(inputs: EnvelopeInputs) -> dict:
 
 def safe_landing_metrics(res, landing: tuple, tilt_max_deg: float = 5.0) -> dict:
     """Safe mode's defined landing in one flight (issue 13): the point it predicted (the controller's landing
-    site at the end: the LCvx landing point or the terminal phase's off-pad site), the touchdown's distance from
-    it, the fastest climb after safe mode was entered, and whether it was soft at the predicted point (touchdown
+    site at the end: the LCvx landing point or the terminal phase's off-pad site) and by whom (``safe_by``), the
+    touchdown's distance from it, the fastest climb after safe mode was entered, and whether it was soft at the predicted point (touchdown
     within ``landing`` = (distance m, speed m/s) of it, tilt <= ``tilt_max_deg``, a reason recorded, no climb
     faster than the LCvx planner allows)."""
     from flight_sw.fallback import LcvxPlanner
     s = res.summary
     out = {"safe_site_yz_m": None, "safe_site_miss_m": None, "safe_max_climb_m_s": None,
-           "safe_reachable": None, "safe_soft_at_site": False}
+           "safe_reachable": None, "safe_by": None, "safe_soft_at_site": False}
     t_safe = next((t["t_s"] for t in s["transitions"] if t["to"] == "safe"), None)
     if t_safe is None:
         return out
@@ -215,7 +219,10 @@ def safe_landing_metrics(res, landing: tuple, tilt_max_deg: float = 5.0) -> dict
     after = t >= t_safe
     site = [float(v) for v in res.fsw.controller.site_yz_m]
     out["safe_site_yz_m"] = site
-    out["safe_reachable"] = res.fsw.fallback.planner.reachable
+    lc = res.fsw.fallback.planner
+    out["safe_by"] = ("terminal-off-pad" if res.fsw.controller.off_pad else
+                      "lcvx" if lc.objective == "landing-error" else "none")
+    out["safe_reachable"] = lc.reachable if lc.objective == "landing-error" else None
     out["safe_max_climb_m_s"] = float(np.max(tr[after, cols.index("v_x_m_s")])) if after.any() else None
     if s["ended_by"] == "touchdown":
         yz = tr[-1, cols.index("r_y_m"):cols.index("r_z_m") + 1]

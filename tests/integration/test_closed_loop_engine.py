@@ -57,10 +57,11 @@ def test_every_6dof_plan_refused_flies_the_lcvx_fallback_down_softly():
     assert s["guidance_updates"] == 0 and res.fsw.fallback.planner.accepted >= 3       # re-planned at the guidance rate
     assert s["ended_by"] == "touchdown", s["end_reason"]
     # the 3-DoF plan with the soft AoA cone and the stopping gate (flight_sw.fallback), flown by the 6-DoF
-    # vehicle: within the envelope's landing criteria (measured 0.2 m, 1.53 m/s, 0.1 deg; without the cone and
-    # the gate 3.6 m/s and 68-180 m off the pad)
+    # vehicle: soft (measured 1.50 m/s, 0.4 deg; without the cone and the gate 3.6 m/s)
     assert s["final_speed_m_s"] <= 2.0 and s["tilt_at_touchdown_deg"] <= 5.0
-    assert s["lateral_error_m"] <= 10.0, s["safe_reason"]
+    # on the pad, or the terminal phase's defined off-pad response (measured 45 m, "21 m off at 408 m altitude";
+    # 0.2 m with the gate at the terminal phase's full thrust share, which crashed envelope points 5 and 9)
+    assert s["lateral_error_m"] <= 10.0 or "pad out of reach" in s["safe_reason"], s["safe_reason"]
     _engine_ok(res)
 
 

@@ -42,7 +42,7 @@ def test_lcvx_proves_the_pad_out_of_reach_and_plans_the_nearest_point():
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="measured on 6388ee1+: the re-plans from 10 s on are unsettled beyond the "
                    "defect tolerance, the first plan is flown for 80 s and the terminal phase touches down at "
-                   "9.7 m/s, 360 m from the predicted point")
+                   "9.7 m/s, 368 m from the predicted point")
 def test_pad_out_of_reach_safe_mode_lands_softly_at_the_predicted_point():
     res = run_sil(SilConfig(scenario=_scenario(), fsw=load_fsw().deterministic(), t_max_s=150.0))
     s = res.summary

@@ -92,20 +92,21 @@ def test_plans_keep_a_propellant_reserve_and_the_soft_cone(problem):
 
 
 def test_fallback_plan_keeps_the_fall_stoppable_by_the_terminal_phase(problem):
-    """The stopping gate: below the gate altitude every node of the plan could still stop the fall with the
-    terminal phase's thrust share -- its own landability test; without the gate the floor-constrained plan
+    """The stopping gate: below the gate altitude every node of the plan could still stop the fall with (a
+    margin under) the terminal phase's thrust share -- its own landability test; without the gate the floor-constrained plan
     falls at the floor and brakes inside its last intervals."""
     from gnc.control.params import load_control
     from gnc.guidance.lcvx import solve_lcvx
     term = load_control().terminal
     lc = LcvxPlanner(problem, 64, terminal=term)
-    assert lc.stop_gate == (term.thrust_fraction, LcvxPlanner.GATE_ALTITUDES * term.altitude_m)
+    assert lc.stop_gate == (LcvxPlanner.GATE_MARGIN * term.thrust_fraction, LcvxPlanner.GATE_ALTITUDES * term.altitude_m)
+    frac = lc.stop_gate[0]
     x0, h_gate = problem.initial_state()[0], lc.stop_gate[1]
     g0, tmax, vf = problem.env.g0_m_s2, problem.vehicle.engine.thrust_max_n, -problem.scenario.final.v_I_m_s[0]
 
     def worst_excess(sol):
         h, V = sol.r_I[1:, 0], -sol.v_I[1:, 0]
-        a = term.thrust_fraction * tmax / sol.m[1:] - g0
+        a = frac * tmax / sol.m[1:] - g0
         under = h < h_gate
         return float(np.max((V ** 2 - vf ** 2 - 2 * a * h)[under] / (2 * a[under])))   # metres of stopping height
 
