@@ -148,18 +148,26 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
         c[L.iU] -= 2.0 * radius * inst.metric_u * Uh
         c[L.isig] -= 2.0 * radius * sigma / ds
         if L.iG.size and pr.settings.lossless_gap_weight:     # scaled with w: Clarabel's gap is relative
-            write_gap_penalty(c, L, U, pr.settings.lossless_gap_weight * max(1.0, radius / pr.settings.ptr_weight))
+            write_gap_penalty(c, L, U, pr.settings.lossless_gap_weight * max(1.0, radius / pr.settings.ptr_weight),
+                              GAP_DIRECTION_SMOOTHING * pr.vehicle.engine.thrust_max_n)
     else:
         c[L.is_D] = w.w_delta
         c[L.idsig] = w.w_delta_sigma
 
 
-def write_gap_penalty(c: np.ndarray, L, U: np.ndarray, weight: float) -> None:
+# |T_bar| (fraction of T_max) under which the gap penalty's direction fades (write_gap_penalty): without it the
+# direction of a near-zero reference thrust flips between iterations and PTR jitters at the stiff weight
+# (Table 2 LosslessMass1, T_min = 0: 100 iterations, not converged; test_lossless_gap.py)
+GAP_DIRECTION_SMOOTHING = 1e-2
+
+
+def write_gap_penalty(c: np.ndarray, L, U: np.ndarray, weight: float, eps: float = 0.0) -> None:
     """PTR, lossless cases: add the exact penalty of the Eq. 27 relaxation gap to the cost vector ``c``.
 
-    ``weight * sum_k (Gamma_k - d_k . T_k)`` (scaled), ``d_k = T_bar_k / |T_bar_k|`` the reference thrust direction:
-    >= 0 since ``d_k . T_k <= |T_k| <= Gamma_k``, zero iff ``Gamma_k = |T_k|`` along ``d_k``; its first-order change
-    along a tight step is ``(T_hat - d) . dT = 0`` at convergence, so it does not move the optimum.  Without it the
+    ``weight * sum_k (Gamma_k - d_k . T_k)`` (scaled), ``d_k = T_bar_k / sqrt(|T_bar_k|^2 + eps^2)`` the gradient
+    of the (smoothed) |T| at the reference: >= 0 since ``d_k . T_k <= |T_k| <= Gamma_k``, zero iff ``Gamma_k =
+    |T_k|`` along ``d_k`` (for ``|T_bar| >> eps``); its first-order change along a tight step is
+    ``(T_hat - d) . dT = 0`` at convergence, so it does not move the optimum.  Without it the
     cone ``|T| <= Gamma`` has only the case cost's small price as its dual, and an interior-point solve stopped at
     complementarity ``mu`` leaves ``Gamma - |T| ~ mu / price`` (7e-3 T_max on the non-dimensional LosslessMass1);
     with it the gap is ``<= mu / weight``.  Clarabel's tolerances are relative to the objective, which the
@@ -173,8 +181,9 @@ def write_gap_penalty(c: np.ndarray, L, U: np.ndarray, weight: float) -> None:
     L : its layout (``iG``, ``iU``).
     U : (K, 3) physical reference thrust ``T_bar``.
     weight : the penalty weight per node (``lossless_gap_weight``).
+    eps : thrust (N) under which the direction fades (``GAP_DIRECTION_SMOOTHING * T_max``).
     """
     c[L.iG] += weight
-    n = np.sqrt(np.einsum("ij,ij->i", U, U))
+    n = np.sqrt(np.einsum("ij,ij->i", U, U) + eps * eps)
     lit = n > 0.0
     c[L.iU[lit]] -= (weight / n[lit])[:, None] * U[lit]

@@ -47,10 +47,14 @@ def test_gap_penalty_is_nonnegative_and_zero_only_when_tight():
     U_bar = rng.normal(size=(K, 3))
     c = np.zeros(4 * K)
     write_gap_penalty(c, L, U_bar, 0.1)
+    c_soft = np.zeros(4 * K)                              # the direction faded under |T_bar| ~ eps
+    write_gap_penalty(c_soft, L, 1e-4 * U_bar, 0.1, eps=1e-2)
+    assert np.all(np.linalg.norm(c_soft[L.iU], axis=1) < 0.1 * 0.2)
     for _ in range(50):                                  # feasible points of Eq. 27: Gamma >= |T|
         U = rng.normal(size=(K, 3))
         G = np.linalg.norm(U, axis=1) + rng.uniform(0.0, 1.0, K)
         assert c[L.iG] @ G + np.sum(c[L.iU] * U) >= 0.0
+        assert c_soft[L.iG] @ G + np.sum(c_soft[L.iU] * U) >= 0.0
     tight = 2.0 * U_bar                                   # Gamma = |T| along the reference direction
     assert c[L.iG] @ np.linalg.norm(tight, axis=1) + np.sum(c[L.iU] * tight) == pytest.approx(0.0, abs=1e-12)
     G = np.linalg.norm(tight, axis=1) + 1e-2                # a gap of 1e-2 at every node costs weight * K * 1e-2
