@@ -32,6 +32,7 @@ from typing import Callable
 import numpy as np
 
 from flight_sw import telemetry as tm
+from flight_sw.engine_plan import EngineAwareGuidance
 from flight_sw.fallback import FallbackPlans
 from flight_sw.guidance_task import GuidanceWorker
 from flight_sw.modes import Mode, ModeManager
@@ -64,7 +65,7 @@ class FlightSoftware:
         self._guidance_factory = guidance_factory or self._same_problem_guidance
         if solver is None:
             solver = self._guidance_factory(g.case, g.nodes)
-        self.solver = solver
+        self.solver = solver = self._engine_aware(solver)
         self.problem = solver.problem
         sp = p.scheduler
         self.tick_s = sp.tick_s
@@ -117,8 +118,10 @@ class FlightSoftware:
             self.faults["start-without-valid-sensor"] += 1
             return
         g = self.params.guidance
+        self._note_engine(self.solver, self.t_s, g.initial_latency_s)
         info = self.worker.request(self.t_s, self._good[S_X:S_X_END], latency_s=g.initial_latency_s,
                                    budget_s=g.initial_budget_s)
+        self._log_engine_plan(self.solver)
         self.note_guidance(info)
         if info is not None and not info.accepted and g.fallback_case:
             fb = self._fallback_request(self._good[S_X:S_X_END])
@@ -144,10 +147,12 @@ class FlightSoftware:
         self.fallback_requests += 1
         try:
             if self._fallback_solver is None:
-                self._fallback_solver = self._guidance_factory(g.fallback_case, self.problem.K)
+                self._fallback_solver = self._engine_aware(self._guidance_factory(g.fallback_case, self.problem.K))
             worker = GuidanceWorker(self._fallback_solver, g, self.params.scheduler.guidance_budget_s, self.store,
                                     self.clock)
+            self._note_engine(self._fallback_solver, self.t_s, g.initial_latency_s)
             info = worker.request(self.t_s, x_now, latency_s=g.initial_latency_s, budget_s=g.initial_budget_s)
+            self._log_engine_plan(self._fallback_solver)
         except Exception as exc:              # noqa: BLE001 -- no exception escapes the flight software
             self.faults[f"fallback-error: {type(exc).__name__}"] += 1
             return None
@@ -155,6 +160,28 @@ class FlightSoftware:
             self.events.append({"t_s": info.request_t_s, "event": "fallback-guidance", "case": g.fallback_case})
             self.note_guidance(info)
         return info
+
+    def _engine_aware(self, solver):
+        """``solver`` inside the engine's mode sequence (:mod:`flight_sw.engine_plan`), if configured."""
+        if self.params.guidance.engine_aware and not isinstance(solver, EngineAwareGuidance):
+            return EngineAwareGuidance(solver)
+        return solver
+
+    def _note_engine(self, solver, t_s: float, latency_s: float | None = None) -> None:
+        """The engine's state for the request at ``t_s`` (released ``latency_s`` later; default the
+        configured worst case, or the guidance budget with measured latencies)."""
+        if not isinstance(solver, EngineAwareGuidance):
+            return
+        g = self.params.guidance
+        if latency_s is None:
+            latency_s = g.worst_case_latency_s if g.latency == "worst_case" else self.params.scheduler.guidance_budget_s
+        solver.engine = self.controller.ignition.state(t_s, latency_s)
+
+    def _log_engine_plan(self, solver) -> None:
+        """The schedule a request chose (and its candidates) in :attr:`events` (a synchronous solve)."""
+        if isinstance(solver, EngineAwareGuidance) and solver.last_choice:
+            self.events.append({"t_s": self.t_s, "event": "engine-plan", **solver.last_choice})
+            solver.last_choice = {}
 
     def _same_problem_guidance(self, case: str, nodes: int):
         """A solver for ``case`` on this flight's vehicle, environment and scenario (when no factory is given;
@@ -334,7 +361,9 @@ class FlightSoftware:
                 return
             t = float(self._good[S_T])
             self.guidance_from_last_good += 1
+        self._note_engine(self.solver, t)
         info = self.worker.request(t, self._good[S_X:S_X_END])
+        self._log_engine_plan(self.solver)
         self.note_guidance(info)
 
     def note_guidance(self, info) -> None:

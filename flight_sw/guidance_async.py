@@ -83,7 +83,8 @@ def pipe_messages(conn):
 
 
 def guidance_server(conn, solver, K, nice: int = 0, parent_pid: int | None = None):
-    """Worker loop (process or thread): ``(x_now, q0_fixed, plan, elapsed, budget)`` -> ``(kind, payload, L)``.
+    """Worker loop (process or thread): ``(x_now, q0_fixed, plan, elapsed, budget, engine)`` -> ``(kind,
+    payload, L)`` (``engine``: the engine's state for :class:`flight_sw.engine_plan.EngineAwareGuidance`).
 
     In a worker process ``nice`` lowers its scheduling priority below the control loop's (as a flight computer
     runs guidance below control), and the process dies with ``parent_pid`` (:func:`die_with_parent`)."""
@@ -102,7 +103,9 @@ def guidance_server(conn, solver, K, nice: int = 0, parent_pid: int | None = Non
         except OSError:   # pragma: no cover
             pass
     for msg in pipe_messages(conn):
-        x_now, q0_fixed, plan, elapsed, budget = msg
+        x_now, q0_fixed, plan, elapsed, budget, *engine = msg
+        if hasattr(solver, "engine"):     # flight_sw.engine_plan.EngineAwareGuidance: the engine's state
+            solver.engine = engine[0] if engine else None
         t0 = time.perf_counter()
         try:
             ref = warm_start(*plan, elapsed, x_now, K) if plan is not None else None
@@ -187,7 +190,8 @@ class AsyncGuidanceWorker(GuidanceWorker):
         if job is None:
             return None
         job.t_submit = time.perf_counter()
-        self._conn.send((job.x_now, job.q0_fixed, job.plan, job.elapsed_s, job.solve_budget_s))
+        self._conn.send((job.x_now, job.q0_fixed, job.plan, job.elapsed_s, job.solve_budget_s,
+                         getattr(self.solver, "engine", None)))
         self._job = job
         if latency_s is not None:       # the initial plan: wait for it (bounded by the budget + margin)
             if not self._conn.poll(job.budget_s * 3 + 30.0):

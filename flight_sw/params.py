@@ -77,6 +77,9 @@ class GuidanceParams:
     # plans respect the engine's deep-throttle floor (gnc.config.Guidance.throttle_floor): the plant cannot
     # fly the paper's T_min = 0 coasts with the engine lit, and the plan's mass would be optimistic
     throttle_floor: bool = False
+    # every re-plan inside the engine's mode sequence: the floor while lit, explicit coasts where an ignition
+    # allows one (flight_sw.engine_plan, issue 13); false: the paper's bounds (or throttle_floor's)
+    engine_aware: bool = True
 
     def validate(self):
         require(self.nodes >= 3, "nodes: must be >= 3")

@@ -32,7 +32,7 @@ from numba import njit
 from gnc.models.atmosphere import atmosphere_state
 from gnc.models.dynamics import I_R
 
-__all__ = ["EngineLimits", "IgnitionManager", "planned_coast_s", "floor_net_n"]
+__all__ = ["EngineLimits", "EngineState", "IgnitionManager", "planned_coast_s", "floor_net_n"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,22 @@ class EngineLimits:
             raise ConfigError("confirm_a_s, confirm_b_s, confirm_window_s: need 0 <= a, a + window <= b, window > 0")
         if not 0 <= self.confirm_fraction < 1:
             raise ConfigError("confirm_fraction: must be in [0, 1)")
+
+
+@dataclass(frozen=True)
+class EngineState:
+    """What a re-plan must respect of the engine (:meth:`IgnitionManager.state`): its state at the request,
+    how long it must stay so (minimum burn or coast left, and ``hold_s``: the plan's first seconds are flown
+    under the previous plan, its release latency), and how many coasts the ignitions left allow."""
+    lit: bool
+    hold_s: float                   # from the request: the engine keeps its present state this long at least
+    coasts_max: int                 # coast windows the plan may have (each ends with a relight)
+    coast_min_s: float              # a coast shorter than this is flown lit at the floor (EngineLimits)
+    min_burn_s: float               # burns between two coasts last at least this
+
+    @property
+    def coast_allowed(self) -> bool:
+        return self.coasts_max > 0
 
 
 @njit(cache=True)
@@ -156,6 +172,28 @@ class IgnitionManager:
     @property
     def ignitions_left(self) -> int:
         return self.limits.ignitions_max - self.ignitions
+
+    def state(self, t_s: float, latency_s: float) -> EngineState:
+        """The engine as a plan requested at ``t_s`` and released ``latency_s`` later must take it.
+
+        Lit: each coast needs a shutdown, which :meth:`decide` allows only with ``1 + ignitions_reserve``
+        ignitions left, so ``ignitions_left - ignitions_reserve`` coasts; the engine burns on at least until
+        the minimum burn is over.  Off (coasting): the present coast is the first window, its relight one of
+        the ``ignitions_left`` (none left: ``coasts_max`` 0, no plan can light the engine).  Guarded by
+        ``tests/unit/gnc/control/test_control_engine_switch.py``.
+        """
+        lim = self.limits
+        lit = self.lit or not self.started          # not started yet: the flight starts lit (one ignition)
+        left = self.ignitions_left - (0 if self.started else 1)
+        dt = t_s - self.t_switch_s
+        if lit:
+            coasts = max(0, left - lim.ignitions_reserve)
+            hold = max(latency_s, lim.min_burn_s - dt)
+        else:
+            coasts = max(0, left)
+            hold = max(latency_s, lim.min_coast_s - dt)
+        return EngineState(lit=bool(lit), hold_s=float(max(hold, 0.0)),
+                           coasts_max=int(coasts), coast_min_s=lim.coast_min_s, min_burn_s=lim.min_burn_s)
 
     def decide(self, t_s: float, thrust_n: float, floor_n: float, coast_ahead_s: float,
                allow_shutdown: bool) -> bool:

@@ -53,6 +53,8 @@ class GuidanceProblem:
     params: np.ndarray = field(init=False)
     scaling: Scaling = field(init=False)
     consts: ProblemConstants = field(init=False)
+    # per-node lit / coast bounds (gnc.guidance.thrust_schedule.ThrustSchedule); None: Eq. 12's own
+    thrust_schedule: object = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if self.K < 3:
@@ -386,6 +388,8 @@ def thrust_lower_bounds(X, params, t_min_hat, t_vac_min_hat, u_scale, out):
 
 def thrust_floor_n(problem: "GuidanceProblem", X) -> np.ndarray:
     """Per-node lower bound of the thrust magnitude (N) that the problem imposes on trajectory ``X``."""
+    if problem.thrust_schedule is not None:
+        return problem.thrust_schedule.floor_n(problem, X)
     out = np.empty(X.shape[0])
     c = problem.consts
     thrust_lower_bounds(np.ascontiguousarray(X, dtype=float), problem.params, c.t_min_hat, c.t_vac_min_hat,
@@ -430,6 +434,7 @@ def constraint_violations(problem: GuidanceProblem, X, U, Gamma=None) -> dict[st
         "quat_norm": float(np.max(np.abs(1.0 - np.linalg.norm(q, axis=1)))),
         "aoa": float(np.max(aoa)) if np.any(trig) else -np.inf,
         "gimbal": float(np.max(gimbal - np.radians(v.engine.gimbal_max_deg))),
-        "thrust_max": float(np.max(Tn - v.engine.thrust_max_n)),
+        "thrust_max": float(np.max(Tn - (v.engine.thrust_max_n if problem.thrust_schedule is None
+                                         else problem.thrust_schedule.ceiling_n(problem)))),
         "thrust_min": float(np.max(thrust_floor_n(problem, X) - (Gamma if Gamma is not None else Tn))),
     }

@@ -40,11 +40,12 @@ import numpy as np
 from gnc.guidance.backend import SolverInstance
 from gnc.guidance.discretize import Workspace, discretize
 from gnc.guidance.problem import (GuidanceProblem, aoa_linearisation, objective, objective_model, stc_linearisation,
-                                  thrust_lower_bounds, usage)
+                                  usage)
 from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Subproblem, SubSolution,  # noqa: F401
                                   TrajectoryBuffer, clarabel_subsolution, make_result, snapshot)
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
+from gnc.guidance.thrust_schedule import write_thrust_bounds
 from gnc.guidance.trust import accept_ptr, alignment, next_radius, next_weight, stationary, write_cost
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
@@ -204,8 +205,7 @@ class SCvxGuidance:
         Xh = np.divide(X, dx, out=self._Xh)
         Uh = np.divide(U, du, out=self._Uh)
         write_dynamics(data, b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, ws.A, ws.Bm, ws.Bp, ws.S, ws.z, dx, du, ds)
-        pc = pr.consts
-        thrust_lower_bounds(X, pr.params, pc.t_min_hat, pc.t_vac_min_hat, du, self._t_lo)
+        write_thrust_bounds(pr, X, self._t_lo, b, L)     # Eq. 12 / 18 per node (engine floor, coasts)
         write_linearisations(data, b, Xh, Uh, L.qn_nodes, L.pQN, L.r_qn, L.pTay, L.r_tay, L.r_gam, self._t_lo)
         # boundary conditions
         init_states = L.init_states

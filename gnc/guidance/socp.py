@@ -144,6 +144,9 @@ class Layout:
     r_tru: np.ndarray
     r_slew: np.ndarray    # lossless: (K-1) pairs; SCVx: first row of each slew cone
     c_thrust_cols: np.ndarray  # columns carrying the Eq. 25 trapezoid (s_T or Gamma)
+    # (K,) rows whose b is the thrust upper bound (Gamma <= T_max, or the t of |T| <= T_max): per-node values
+    # written by gnc.guidance.thrust_schedule.write_thrust_bounds (coasts)
+    r_thi: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def init_states(self) -> np.ndarray:
@@ -351,7 +354,7 @@ def build_layout(st: Structure, consts: "ProblemConstants") -> Layout:
         pTay=pos[cTay] if cTay.size else cTay, pSTC=pos[cSTC] if cSTC.size else cSTC,
         r_dyn=r_dyn, r_init=r_init, r_final=r_final, r_qn=r_qn, r_tay=r_tay, r_gam=r_g, r_stc=r_stc,
         r_radius=r_radius, r_sig_tr=r_sig_tr, r_sig_b=r_sig_b, r_trx=r_trx, r_tru=r_tru, r_slew=r_slew,
-        c_thrust_cols=c_thrust_cols,
+        c_thrust_cols=c_thrust_cols, r_thi=r_g + 1 if st.lossless else r_tmax,
     )
 
 

@@ -2,8 +2,9 @@
 
 Asserted for the nominal flight of ``rlv sim`` (its default case LosslessTime2, drag model, no wind) and for
 the paper's other three minimum-time cases (Figure 7): the issue's goal (10 m, 2 m/s, the final mass within 3 %
-of the last accepted plan's prediction), a touchdown upright, and the flight software declaring the landing
-(engine off) once the vehicle rests on the pad.
+of the last accepted plan's prediction), a touchdown upright, the flight software declaring the landing
+(engine off) once the vehicle rests on the pad, and plans the engine can fly (issue 13: at most 3 ignitions,
+the engine never held at its floor above the plan's demand but for the ramps into and out of a coast).
 """
 import functools
 import json
@@ -28,10 +29,20 @@ def rlv(*args):
 
 #: the issue-4 goal: final mass within 3 % of the last accepted plan's prediction
 MASS_VS_PLAN_PCT = 3.0
-#: flights known to miss that goal since the plant's engine has 3 ignitions (plant.engine): the plans coast at
-#: T ~ 0 (Eq. 12, T_min = 0), which the engine flies lit at its 10 % floor once no relight is left.  Open in
-#: issue 13 ("plans the engine can fly": coasts planned by the guidance); strict, so a fix shows as XPASS.
-MASS_GOAL_MISSED = {"nominal": "3.18 % measured", "SCVxTime2": "3.73 % measured"}
+#: flights known to miss that goal.  Not the engine any more: with plans the engine can fly (flight_sw.engine_plan)
+#: the flown mass at the hand-over to the terminal phase is within 0.1 % of the last plan's in all four flights;
+#: the terminal phase's longer, gentler landing burn (gnc.control.terminal) then uses 3 % of the final mass more
+#: than the plan's (e.g. nominal: 972 kg against 745 kg).  Strict, so a fix shows as XPASS.
+MASS_GOAL_MISSED = {"nominal": "3.07 % measured", "SCVxTime2": "3.15 % measured"}
+#: seconds of powered descent the engine may be held at its floor above the plan's demand: the FOH ramps into
+#: and out of a planned coast (12.5 s in the nominal flight with the paper's T ~ 0 coasts, 1.1 s with explicit ones)
+FLOOR_ABOVE_PLAN_MAX_S = 2.0
+
+
+def floor_above_plan_s(mode, thrust_ref_n, thrust_cmd_n, dt_s=0.1) -> float:
+    """Seconds of powered descent (mode 1) in telemetry where the command exceeds the reference by more than
+    2 kN: the engine raised to its floor because the plan asked for less."""
+    return float(np.count_nonzero((mode == 1) & (thrust_cmd_n > thrust_ref_n + 2e3)) * dt_s)
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +58,10 @@ def nominal_flight(tmp_path_factory):
 def minimum_time_flight(case: str) -> dict:
     """Summary of Figure 7's ``case`` flown deterministically (iteration-capped guidance, worst-case latency)."""
     from flight_sw.params import load_fsw
-    return run_sil(SilConfig(case=case, fsw=load_fsw().deterministic())).summary
+    res = run_sil(SilConfig(case=case, fsw=load_fsw().deterministic()))
+    tm = res.fsw.telemetry
+    return {**res.summary, "floor_above_plan_s": floor_above_plan_s(
+        tm.column("mode"), tm.column("thrust_ref_net_n"), tm.column("thrust_cmd_net_n"))}
 
 
 def test_nominal_closed_loop_flight_lands(nominal_flight):
@@ -92,6 +106,21 @@ def test_final_mass_within_3_pct_of_the_last_plan(flight, nominal_flight):
     """The issue-4 mass goal, per flight (the same flights as the landing tests above, flown once)."""
     s = nominal_flight[1] if flight == "nominal" else minimum_time_flight(flight)
     assert abs(s["final_mass_error_pct"]) <= MASS_VS_PLAN_PCT
+
+
+@pytest.mark.parametrize("flight", ["nominal", "SCVxTime1", "LosslessTime1", "SCVxTime2"])
+def test_the_engine_flies_the_plans(flight, nominal_flight):
+    """Issue 13: at most 3 ignitions, and the plans respect the floor while lit (coasts are explicit), so the
+    engine is not held at its floor above the plan's demand but for the ramps of a coast."""
+    if flight == "nominal":
+        s = nominal_flight[1]
+        tel = np.genfromtxt(nominal_flight[0] / "telemetry.csv", delimiter=",", names=True)
+        held = floor_above_plan_s(tel["mode"], tel["thrust_ref_net_n"], tel["thrust_cmd_net_n"])
+    else:
+        s = minimum_time_flight(flight)
+        held = s["floor_above_plan_s"]
+    assert 1 <= s["engine_ignitions"] <= 3 and sum(s["engine_refused"].values()) == 0
+    assert held <= FLOOR_ABOVE_PLAN_MAX_S
 
 
 def test_injected_faults_get_their_defined_responses():

@@ -76,8 +76,9 @@ def sensor(t=0.0, h=20000.0, v=(-600.0, 0.0, 300.0), m=12000.0, valid=True):
 
 
 def fsw_params(**guidance):
+    """The shipped parameters with ``guidance`` overrides; the engine-aware planner off unless asked for (the
+    scripted double stands for one solve per request; flight_sw.engine_plan has its own tests)."""
     from flight_sw.params import load_fsw
     p = load_fsw()
-    if guidance:
-        p = dataclasses.replace(p, guidance=dataclasses.replace(p.guidance, **guidance))
-    return p
+    guidance.setdefault("engine_aware", False)
+    return dataclasses.replace(p, guidance=dataclasses.replace(p.guidance, **guidance))

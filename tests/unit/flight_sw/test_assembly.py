@@ -49,7 +49,8 @@ def test_build_wraps_the_given_solver_and_wires_the_flight_software():
         return solver
 
     f = build_flight_software(FswChoices(rate_hz=50.0), solver=g, clock=clk, wrap_solver=wrap)
-    assert seen == [g] and f.solver is g and f.worker.solver is g
+    # the flight software flies it inside the engine's mode sequence (flight_sw.engine_plan)
+    assert seen == [g] and f.solver.inner is g and f.worker.solver is f.solver
     assert f.params.scheduler.base_rate_hz == 50.0 and f.tick_s == pytest.approx(0.02)
     assert not f.started
 

@@ -1,0 +1,206 @@
+"""Plans the engine can fly: each re-plan solved inside the engine's mode sequence (issue 13).
+
+The paper's plans (Eq. 12, ``T_min = 0``) coast at ``T ~ 0`` wherever that is optimal.  The engine has a
+deep-throttle floor while lit, a few ignitions and minimum burn and coast times
+(:class:`gnc.control.engine_switch.IgnitionManager`), so such a "coast" is flown either lit at the floor
+(propellant the plan did not count) or off (an ignition).  :class:`EngineAwareGuidance` wraps the SCvx solver
+and gives every request a :class:`gnc.guidance.thrust_schedule.ThrustSchedule` the engine can fly, from its
+state at the request (:meth:`IgnitionManager.state`, set in :attr:`EngineAwareGuidance.engine` by the flight
+software):
+
+* **lit, no coast left** (no relight, or only the reserve): the floor on every node, one solve;
+* **a coast allowed** (or the engine off now): burn-coast-burn with free switching times, chosen by
+  measurement.  (1) The *relaxed* solve: the present state held on the nodes the engine cannot leave it
+  (release latency, minimum burn or coast left), the paper's bounds elsewhere.  (2) Its below-floor runs
+  become candidate coast windows (node indices) if the engine can fly them: at least ``coast_min_s`` long,
+  burns of at least ``min_burn_s`` between them, at most ``coasts_max`` of them, the largest propellant
+  saving first (:func:`choose_windows`).  (3) The explicit schedule (lit everywhere but the windows, ``T ~ 0``
+  in them) and, while lit, the single burn are solved warm from the relaxed plan, and the better one by the
+  case's own cost (ties within ``COST_TIE``: the higher final mass) is the plan.  The chosen schedule stays in
+  the problem (the plan store's acceptance checks test the plan against it) and rides on the result
+  (``result.thrust_schedule``, for the asynchronous worker's parent).
+
+No engine state (``engine = None``) is the plain solve with the paper's bounds.  Guarded by
+``tests/unit/flight_sw/test_engine_plan.py`` and, in closed loop, ``tests/integration/test_closed_loop.py``.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from gnc.guidance.problem import trajectory_cost
+from gnc.guidance.thrust_schedule import ThrustSchedule
+
+__all__ = ["EngineAwareGuidance", "choose_windows", "held_nodes", "COST_TIE"]
+
+#: two candidate plans whose costs differ by less than this (relative) are tied: the heavier one wins
+COST_TIE = 1.0e-3
+#: a candidate coast must last this factor times coast_min_s at the relaxed plan's node spacing (the solve with
+#: the explicit window moves the time of flight a little)
+COAST_LENGTH_MARGIN = 1.1
+
+
+def held_nodes(hold_s: float, sigma_s: float, K: int) -> int:
+    """Number of leading nodes within ``hold_s`` of the plan's start (node 0 always), for a flight of
+    ``sigma_s`` on ``K`` uniform nodes."""
+    dt = sigma_s / (K - 1)
+    return int(min(K, math.floor(hold_s / dt + 1e-9) + 1))
+
+
+def choose_windows(T_n, floor_n, sigma_s: float, engine, k_held: int) -> list[tuple[int, int]]:
+    """Coast windows ``[(a, b), ...]`` (node indices, ``b`` exclusive) the engine can fly, from a relaxed
+    plan's thrust magnitudes ``T_n`` and floors ``floor_n`` (N) per node.
+
+    Candidates are the runs of nodes below the floor; while lit they start after the ``k_held`` nodes the
+    engine must burn on, while off the run from node 0 is the present coast and always kept.  A window
+    lasts at least ``COAST_LENGTH_MARGIN * coast_min_s``, ends at least two nodes before the last (the landing
+    burn), and is separated from the next one by a burn of at least ``min_burn_s`` plus a node; of those,
+    at most ``engine.coasts_max``, the largest propellant saving ``sum (floor - T) dt`` first.
+    """
+    K = len(T_n)
+    dt = sigma_s / (K - 1)
+    below = np.asarray(T_n) < np.asarray(floor_n)
+    if not engine.lit:
+        below[:k_held] = True
+    runs, a = [], None
+    for k in range(K):
+        if below[k] and a is None:
+            a = k
+        elif not below[k] and a is not None:
+            runs.append((a, k))
+            a = None
+    if a is not None:
+        runs.append((a, K))
+    mandatory = None
+    cands = []
+    for a, b in runs:
+        b = min(b, K - 2)
+        if not engine.lit and a == 0:
+            mandatory = (0, max(b, k_held))
+            continue
+        if engine.lit:
+            a = max(a, k_held)
+        if b - a < 1 or (b - a) * dt < COAST_LENGTH_MARGIN * engine.coast_min_s:
+            continue
+        saving = float(np.sum(np.asarray(floor_n)[a:b] - np.asarray(T_n)[a:b]) * dt)
+        cands.append((saving, a, b))
+    chosen = [mandatory] if mandatory is not None else []
+    gap = engine.min_burn_s + dt
+    for _saving, a, b in sorted(cands, reverse=True):
+        if len(chosen) >= engine.coasts_max:
+            break
+        if all(a - b2 >= 1 and (a - b2) * dt >= gap or a2 - b >= 1 and (a2 - b) * dt >= gap for a2, b2 in chosen):
+            chosen.append((a, b))
+    return sorted(chosen)
+
+
+def lifted_reference(problem, reference, schedule: ThrustSchedule):
+    """The warm start ``(X, U, sigma)`` with the thrust of its lit nodes raised to the floor along its own
+    direction (along ``+x_B`` where it is nearly zero): Eq. 18 is linearised about the reference's thrust
+    direction, which a coast's ``T ~ 0`` does not define."""
+    X, U, sigma = np.array(reference[0], dtype=float), np.array(reference[1], dtype=float), float(reference[2])
+    floor = schedule.floor_n(problem, X)
+    n = np.linalg.norm(U, axis=1)
+    for k in np.flatnonzero((schedule.lit > 0) & (n < floor)):
+        d = U[k] / n[k] if n[k] > 1e-2 * floor[k] and U[k, 0] > 0.0 else np.array([1.0, 0.0, 0.0])
+        U[k] = floor[k] * d
+    return X, U, sigma
+
+
+class EngineAwareGuidance:
+    """The SCvx solver (``inner``) solved inside the engine's mode sequence (module docstring)."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.engine = None            # gnc.control.engine_switch.EngineState of the next request, or None
+        self.last_choice: dict = {}
+
+    @property
+    def problem(self):
+        return self.inner.problem
+
+    def __getattr__(self, name):      # the rest of the solver's interface (cax_function, algorithm, ...)
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    def solve(self, x0, q0_fixed=False, reference=None, budget_s=None, **kw):
+        """The plan for ``self.engine`` (module docstring); the arguments are ``SCvxGuidance.solve``'s."""
+        st, pr = self.engine, self.problem
+        t0 = time.perf_counter()
+        budget = math.inf if budget_s is None else float(budget_s)
+        if st is None or (not st.lit and st.coasts_max == 0):
+            return self._solve(None, x0, q0_fixed, reference, budget_s, kw, {"rule": "no engine state"})
+        K = pr.K
+        if st.lit and not st.coast_allowed:
+            return self._solve(ThrustSchedule.lit_throughout(K), x0, q0_fixed, reference, budget_s, kw,
+                               {"rule": "lit, no relight left: the floor on every node"})
+        sigma0 = float(reference[2]) if reference is not None else pr.scenario.tof_guess_s
+        k0 = held_nodes(st.hold_s, sigma0, K)
+        relaxed = self._held(K, k0, st.lit)
+        r1 = self._solve(relaxed, x0, q0_fixed, reference, budget_s, kw, {})
+        if not _usable(r1):
+            return self._tag(r1, relaxed, {"rule": "relaxed plan not converged", "chosen": relaxed.describe()})
+        k1 = held_nodes(st.hold_s, r1.sigma_s, K)
+        windows = choose_windows(np.linalg.norm(r1.U, axis=1) if r1.Gamma is None else r1.Gamma,
+                                 ThrustSchedule.lit_throughout(K).floor_n(pr, r1.X), r1.sigma_s, st, k1)
+        cands = ([ThrustSchedule.burns_and_coasts(K, windows)] if windows else []) + \
+                ([ThrustSchedule.lit_throughout(K)] if st.lit else [])
+        tried, best = [], None
+        ref = (r1.X, r1.U, r1.sigma_s)
+        for sch in cands:
+            left = budget - (time.perf_counter() - t0)
+            if left <= 0:
+                break
+            r = self._solve(sch, x0, q0_fixed, ref, left if budget_s is not None else None, kw, {})
+            cost = trajectory_cost(pr, r.X, r.U, r.sigma_s, r.Gamma) if _usable(r) else math.inf
+            tried.append({"schedule": sch.describe(), "status": r.status, "cost": cost,
+                          "final_mass_kg": r.final_mass_kg if _usable(r) else math.nan})
+            if _usable(r) and (best is None or _better(cost, r, best[0], best[1])):
+                best = (cost, r, sch)
+        info = {"rule": "lit, coast allowed" if st.lit else "off: coast, then relight", "candidates": tried}
+        if best is None:
+            info["chosen"] = relaxed.describe() + " (relaxed: no explicit candidate converged)"
+            return self._tag(r1, relaxed, info)
+        info["chosen"] = best[2].describe()
+        return self._tag(best[1], best[2], info)
+
+    # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _held(K: int, k0: int, lit: bool) -> ThrustSchedule:
+        """The relaxed schedule: the present state (lit or coasting) on the first ``k0`` nodes, free after."""
+        on, off = np.zeros(K), np.zeros(K)
+        (on if lit else off)[:k0] = 1.0
+        return ThrustSchedule(on, off)
+
+    def _solve(self, schedule, x0, q0_fixed, reference, budget_s, kw, info):
+        self.problem.thrust_schedule = schedule
+        if schedule is not None and reference is not None:
+            reference = lifted_reference(self.problem, reference, schedule)
+        r = self.inner.solve(x0, q0_fixed, reference=reference, budget_s=budget_s, **kw)
+        return self._tag(r, schedule, info) if info else r
+
+    def _tag(self, result, schedule, info):
+        """The chosen schedule into the problem (acceptance) and onto the result (the asynchronous parent)."""
+        self.problem.thrust_schedule = schedule
+        info.setdefault("chosen", "paper bounds" if schedule is None else schedule.describe())
+        self.last_choice = info
+        try:
+            result.thrust_schedule = schedule
+            result.engine_plan = info
+        except AttributeError:        # a result type without attributes (a test double): the problem has it
+            pass
+        return result
+
+
+def _usable(r) -> bool:
+    return getattr(r, "status", "") == "converged" and bool(np.all(np.isfinite(r.X))) and bool(
+        np.all(np.isfinite(r.U)))
+
+
+def _better(cost: float, r, best_cost: float, best) -> bool:
+    """Lower cost wins; within ``COST_TIE`` (relative) the heavier final mass."""
+    tie = abs(cost - best_cost) <= COST_TIE * max(abs(best_cost), 1e-9)
+    return r.final_mass_kg > best.final_mass_kg if tie else cost < best_cost
