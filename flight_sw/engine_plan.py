@@ -20,6 +20,11 @@ software):
   the problem (the plan store's acceptance checks test the plan against it) and rides on the result
   (``result.thrust_schedule``, for the asynchronous worker's parent).
 
+Every schedule of a warm-started re-plan also keeps the thrust magnitude of its first nodes (those within the
+hold) within ``HOLD_BAND`` of the previous plan's: the vehicle flies the previous plan until the new one is
+released, and a plan that predicts other thrust there starts its tracking with an error (in SCVxTime2 an
+80 kN difference over the 3 s latency held the engine at its floor under a feedback demand for 8 s).
+
 No engine state (``engine = None``) is the plain solve with the paper's bounds.  Guarded by
 ``tests/unit/flight_sw/test_engine_plan.py`` and, in closed loop, ``tests/integration/test_closed_loop.py``.
 """
@@ -37,6 +42,9 @@ __all__ = ["EngineAwareGuidance", "choose_windows", "held_nodes", "COST_TIE"]
 
 #: two candidate plans whose costs differ by less than this (relative) are tied: the heavier one wins
 COST_TIE = 1.0e-3
+#: a re-plan's first nodes (within the hold: its release latency) keep the previous plan's thrust magnitude
+#: within this fraction -- the vehicle flies that plan until the new one is released
+HOLD_BAND = 0.05
 #: a candidate coast must last this factor times coast_min_s at the relaxed plan's node spacing (the solve with
 #: the explicit window moves the time of flight a little)
 COAST_LENGTH_MARGIN = 1.1
@@ -116,6 +124,7 @@ class EngineAwareGuidance:
         self.inner = inner
         self.engine = None            # gnc.control.engine_switch.EngineState of the next request, or None
         self.last_choice: dict = {}
+        self._band = None             # (nodes, previous plan's |T|) kept by this request's schedules
 
     @property
     def problem(self):
@@ -134,6 +143,9 @@ class EngineAwareGuidance:
         if st is None or (not st.lit and st.coasts_max == 0):
             return self._solve(None, x0, q0_fixed, reference, budget_s, kw, {"rule": "no engine state"})
         K = pr.K
+        self._band = None
+        if reference is not None:
+            self._band = (held_nodes(st.hold_s, float(reference[2]), K), np.linalg.norm(reference[1], axis=1))
         if st.lit and not st.coast_allowed:
             return self._solve(ThrustSchedule.lit_throughout(K), x0, q0_fixed, reference, budget_s, kw,
                                {"rule": "lit, no relight left: the floor on every node"})
@@ -176,6 +188,8 @@ class EngineAwareGuidance:
         return ThrustSchedule(on, off)
 
     def _solve(self, schedule, x0, q0_fixed, reference, budget_s, kw, info):
+        if schedule is not None and self._band is not None:
+            schedule = schedule.hold(*self._band, HOLD_BAND)
         self.problem.thrust_schedule = schedule
         if schedule is not None and reference is not None:
             reference = lifted_reference(self.problem, reference, schedule)
@@ -184,6 +198,8 @@ class EngineAwareGuidance:
 
     def _tag(self, result, schedule, info):
         """The chosen schedule into the problem (acceptance) and onto the result (the asynchronous parent)."""
+        if schedule is not None and self._band is not None:
+            schedule = schedule.hold(*self._band, HOLD_BAND)
         self.problem.thrust_schedule = schedule
         info.setdefault("chosen", "paper bounds" if schedule is None else schedule.describe())
         self.last_choice = info

@@ -120,10 +120,8 @@ class FlightSoftware:
             self.faults["start-without-valid-sensor"] += 1
             return
         g = self.params.guidance
-        self._note_engine(self.solver, self.t_s, g.initial_latency_s)
-        info = self.worker.request(self.t_s, self._good[S_X:S_X_END], latency_s=g.initial_latency_s,
-                                   budget_s=g.initial_budget_s)
-        self._log_engine_plan(self.solver)
+        info = self._plan_request(self.worker, self.t_s, self._good[S_X:S_X_END], g.initial_latency_s,
+                                  g.initial_budget_s)
         self.note_guidance(info)
         if info is not None and not info.accepted and g.fallback_case:
             fb = self._fallback_request(self._good[S_X:S_X_END])
@@ -152,9 +150,7 @@ class FlightSoftware:
                 self._fallback_solver = self._engine_aware(self._guidance_factory(g.fallback_case, self.problem.K))
             worker = GuidanceWorker(self._fallback_solver, g, self.params.scheduler.guidance_budget_s, self.store,
                                     self.clock)
-            self._note_engine(self._fallback_solver, self.t_s, g.initial_latency_s)
-            info = worker.request(self.t_s, x_now, latency_s=g.initial_latency_s, budget_s=g.initial_budget_s)
-            self._log_engine_plan(self._fallback_solver)
+            info = self._plan_request(worker, self.t_s, x_now, g.initial_latency_s, g.initial_budget_s)
         except Exception as exc:              # noqa: BLE001 -- no exception escapes the flight software
             self.faults[f"fallback-error: {type(exc).__name__}"] += 1
             return None
@@ -169,21 +165,20 @@ class FlightSoftware:
             return EngineAwareGuidance(solver)
         return solver
 
-    def _note_engine(self, solver, t_s: float, latency_s: float | None = None) -> None:
-        """The engine's state for the request at ``t_s`` (released ``latency_s`` later; default the
-        configured worst case, or the guidance budget with measured latencies)."""
-        if not isinstance(solver, EngineAwareGuidance):
-            return
-        g = self.params.guidance
-        if latency_s is None:
-            latency_s = g.worst_case_latency_s if g.latency == "worst_case" else self.params.scheduler.guidance_budget_s
-        solver.engine = self.controller.ignition.state(t_s, latency_s)
-
-    def _log_engine_plan(self, solver) -> None:
-        """The schedule a request chose (and its candidates) in :attr:`events` (a synchronous solve)."""
-        if isinstance(solver, EngineAwareGuidance) and solver.last_choice:
-            self.events.append({"t_s": self.t_s, "event": "engine-plan", **solver.last_choice})
+    def _plan_request(self, worker, t_s: float, x_now, latency_s: float | None = None, budget_s=None):
+        """``worker.request`` with the engine's state at ``t_s`` for an engine-aware solver (released
+        ``latency_s`` later: default the worst case, or the budget with measured latencies), its choice logged."""
+        solver, g = worker.solver, self.params.guidance
+        aware = isinstance(solver, EngineAwareGuidance)
+        if aware:
+            lat = latency_s if latency_s is not None else (
+                g.worst_case_latency_s if g.latency == "worst_case" else self.params.scheduler.guidance_budget_s)
+            solver.engine = self.controller.ignition.state(t_s, lat)
+        info = worker.request(t_s, x_now, latency_s=latency_s, budget_s=budget_s)
+        if aware and solver.last_choice:
+            self.events.append({"t_s": t_s, "event": "engine-plan", **solver.last_choice})
             solver.last_choice = {}
+        return info
 
     def _same_problem_guidance(self, case: str, nodes: int):
         """A solver for ``case`` on this flight's vehicle, environment and scenario (when no factory is given;
@@ -364,9 +359,7 @@ class FlightSoftware:
                 return
             t = float(self._good[S_T])
             self.guidance_from_last_good += 1
-        self._note_engine(self.solver, t)
-        info = self.worker.request(t, self._good[S_X:S_X_END])
-        self._log_engine_plan(self.solver)
+        info = self._plan_request(self.worker, t, self._good[S_X:S_X_END])
         self.note_guidance(info)
 
     def note_guidance(self, info) -> None:

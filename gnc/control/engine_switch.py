@@ -2,8 +2,10 @@
 
 The engine (``[plant.engine]`` of the truth side; its limits as the flight software knows them in
 ``[control.engine]``) has a few ignitions per flight -- the lit start counts as one -- and minimum burn and
-coast times.  The plans (Eq. 12's lower bound ``T_min = 0``) ask for thrust below the lit engine's
-deep-throttle floor ``T_vac,min - A_e P_amb(h)`` (net); :class:`IgnitionManager` decides each control tick
+coast times.  The paper's plans (Eq. 12's lower bound ``T_min = 0``) ask for thrust below the lit engine's
+deep-throttle floor ``T_vac,min - A_e P_amb(h)`` (net); the flight software's plans respect it but on their
+explicit coasts (:meth:`IgnitionManager.state` gives the re-plan what the engine allows: ``flight_sw.engine_plan``),
+and feedback can still ask for less.  :class:`IgnitionManager` decides each control tick
 whether the engine is lit, from the demand's magnitude ``T``, the floor at the current altitude and the
 plan's coast ahead (:func:`planned_coast_s`):
 

@@ -435,6 +435,6 @@ def constraint_violations(problem: GuidanceProblem, X, U, Gamma=None) -> dict[st
         "aoa": float(np.max(aoa)) if np.any(trig) else -np.inf,
         "gimbal": float(np.max(gimbal - np.radians(v.engine.gimbal_max_deg))),
         "thrust_max": float(np.max(Tn - (v.engine.thrust_max_n if problem.thrust_schedule is None
-                                         else problem.thrust_schedule.ceiling_n(problem)))),
+                                         else problem.thrust_schedule.ceiling_n(problem, X)))),
         "thrust_min": float(np.max(thrust_floor_n(problem, X) - (Gamma if Gamma is not None else Tn))),
     }

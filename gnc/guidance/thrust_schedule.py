@@ -9,7 +9,10 @@ than planned) or switched off (one ignition to relight, minimum burn and coast t
   reference altitude (:func:`gnc.guidance.problem.thrust_lower_bounds`, exact at convergence);
 * ``coast`` nodes: upper bound ``COAST_THRUST_FRACTION * T_max`` -- ``T ~ 0``, the engine off (a strictly
   positive bound keeps the cone's interior non-empty for the interior-point solver);
-* other nodes: the problem's own bounds (the paper's, or the floor everywhere with ``Guidance.throttle_floor``).
+* other nodes: the problem's own bounds (the paper's, or the floor everywhere with ``Guidance.throttle_floor``);
+* and on any node an optional band ``[band_lo, band_hi]`` (N) on the magnitude (:meth:`ThrustSchedule.hold`): a
+  re-plan's first nodes are flown under the previous plan during its release latency, so they keep that
+  plan's thrust rather than predict one that will not be flown.
 
 Only values of the fixed SOCP change -- the lower-bound rows (Eq. 18 by Taylor for SCVx, ``-Gamma <= -T_min``
 for lossless) and the upper-bound rows (``|T| <= T_max`` / ``Gamma <= T_max``, :attr:`gnc.guidance.socp.Layout.r_thi`)
@@ -55,7 +58,11 @@ class ThrustSchedule:
     """
     lit: np.ndarray
     coast: np.ndarray
+    band_lo: np.ndarray | None = None     # (K,) N, optional: |T| >= band_lo
+    band_hi: np.ndarray | None = None     # (K,) N, optional: |T| <= band_hi
     _floor: np.ndarray = field(init=False, repr=False, compare=False)
+    _blo: np.ndarray = field(init=False, repr=False, compare=False)
+    _bhi: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         self.lit = np.ascontiguousarray(self.lit, dtype=float)
@@ -64,7 +71,27 @@ class ThrustSchedule:
             raise ValueError("lit, coast: need two (K,) arrays")
         if np.any((self.lit > 0) & (self.coast > 0)):
             raise ValueError("lit, coast: a node cannot be both")
-        self._floor = np.empty(self.lit.size)     # scratch of write_thrust_bounds (no allocation per call)
+        K = self.lit.size
+        self.band_lo = np.zeros(K) if self.band_lo is None else np.ascontiguousarray(self.band_lo, dtype=float)
+        self.band_hi = np.full(K, np.inf) if self.band_hi is None else np.ascontiguousarray(self.band_hi, dtype=float)
+        if self.band_lo.shape != (K,) or self.band_hi.shape != (K,):
+            raise ValueError("band_lo, band_hi: need (K,) arrays")
+        self._floor = np.empty(K)     # scratch of write_thrust_bounds (no allocation per call)
+        self._blo, self._bhi = np.empty(K), np.empty(K)
+
+    def hold(self, k_end: int, thrust_n, rel: float) -> "ThrustSchedule":
+        """This schedule with the magnitude of nodes ``[0, k_end)`` kept within ``rel`` of ``thrust_n`` (N)."""
+        lo, hi = self.band_lo.copy(), self.band_hi.copy()
+        T = np.asarray(thrust_n, dtype=float)[:k_end]
+        lo[:k_end] = (1.0 - rel) * T
+        hi[:k_end] = (1.0 + rel) * T
+        return ThrustSchedule(self.lit, self.coast, lo, hi)
+
+    def _band_lo_hat(self, du: float) -> np.ndarray:
+        return np.divide(self.band_lo, du, out=self._blo)
+
+    def _band_hi_hat(self, du: float) -> np.ndarray:
+        return np.divide(self.band_hi, du, out=self._bhi)
 
     @property
     def K(self) -> int:
@@ -104,31 +131,46 @@ class ThrustSchedule:
         thrust_lower_bounds(X, problem.params, c.t_min_hat, c.t_vac_min_hat, du, lo)
         thrust_lower_bounds(X, problem.params, c.t_min_hat, problem.vehicle.engine.thrust_vac_min_n / du, du,
                             self._floor)
-        combine_bounds(lo, self._floor, self.lit, self.coast, c.t_min_hat)
+        combine_bounds(lo, self._floor, self.lit, self.coast, c.t_min_hat, self.band_lo / du)
         return lo * du
 
-    def ceiling_n(self, problem) -> np.ndarray:
-        """Per-node upper bound of ``|T|`` (N): ``T_max``, ``COAST_THRUST_FRACTION T_max`` on coasts."""
+    def ceiling_n(self, problem, X) -> np.ndarray:
+        """Per-node upper bound of ``|T|`` (N) on ``X``: ``T_max``, ``COAST_THRUST_FRACTION T_max`` on coasts,
+        the band's upper edge where lower, never under the lower bound (:meth:`floor_n`)."""
         t_max = problem.vehicle.engine.thrust_max_n
-        return np.where(self.coast > 0, COAST_THRUST_FRACTION * t_max, t_max)
+        hi = np.minimum(np.where(self.coast > 0, COAST_THRUST_FRACTION * t_max, t_max), self.band_hi)
+        return np.maximum(hi, self.floor_n(problem, X))
 
 
 @njit(cache=True)
-def combine_bounds(lo, floor, lit, coast, t_min_hat):
-    """``lo`` (the problem's own bounds) raised to ``floor`` on lit nodes, set to ``t_min_hat`` on coasts."""
+def combine_bounds(lo, floor, lit, coast, t_min_hat, band_lo_hat):
+    """``lo`` (the problem's own bounds) raised to ``floor`` on lit nodes and to the band, ``t_min_hat`` on
+    coasts."""
     for k in range(lo.shape[0]):
         if coast[k] > 0.0:
             lo[k] = t_min_hat
-        elif lit[k] > 0.0 and floor[k] > lo[k]:
+            continue
+        if lit[k] > 0.0 and floor[k] > lo[k]:
             lo[k] = floor[k]
+        if band_lo_hat[k] > lo[k]:
+            lo[k] = band_lo_hat[k]
 
 
 @njit(cache=True)
-def write_upper_bounds(b, r_thi, coast, t_max_hat, coast_hat):
-    """``b`` of the upper-bound rows: ``coast_hat`` on coasts, else ``t_max_hat`` (``coast`` empty: none)."""
+def write_upper_bounds(b, r_thi, coast, t_max_hat, coast_hat, band_hi_hat, lo):
+    """``b`` of the upper-bound rows: ``coast_hat`` on coasts, else ``t_max_hat``, lowered to the band's upper
+    edge but never under ``lo`` (``coast`` empty: ``t_max_hat`` everywhere)."""
     n = coast.shape[0]
     for k in range(r_thi.shape[0]):
-        b[r_thi[k]] = coast_hat if n and coast[k] > 0.0 else t_max_hat
+        if n == 0:
+            b[r_thi[k]] = t_max_hat
+            continue
+        hi = coast_hat if coast[k] > 0.0 else t_max_hat
+        if band_hi_hat[k] < hi:
+            hi = band_hi_hat[k]
+        if hi < lo[k]:
+            hi = lo[k]
+        b[r_thi[k]] = hi
 
 
 _NO_COAST = np.zeros(0)
@@ -155,8 +197,9 @@ def write_thrust_bounds(problem, X, lo, b, layout) -> None:
     thrust_lower_bounds(X, problem.params, c.t_min_hat, c.t_vac_min_hat, du, lo)
     s = problem.thrust_schedule
     if s is None:
-        write_upper_bounds(b, layout.r_thi, _NO_COAST, c.t_max_hat, c.t_max_hat)
+        write_upper_bounds(b, layout.r_thi, _NO_COAST, c.t_max_hat, c.t_max_hat, _NO_COAST, lo)
         return
     thrust_lower_bounds(X, problem.params, c.t_min_hat, problem.vehicle.engine.thrust_vac_min_n / du, du, s._floor)
-    combine_bounds(lo, s._floor, s.lit, s.coast, c.t_min_hat)
-    write_upper_bounds(b, layout.r_thi, s.coast, c.t_max_hat, COAST_THRUST_FRACTION * c.t_max_hat)
+    combine_bounds(lo, s._floor, s.lit, s.coast, c.t_min_hat, s._band_lo_hat(du))
+    write_upper_bounds(b, layout.r_thi, s.coast, c.t_max_hat, COAST_THRUST_FRACTION * c.t_max_hat,
+                       s._band_hi_hat(du), lo)

@@ -29,13 +29,13 @@ def rlv(*args):
 
 #: the issue-4 goal: final mass within 3 % of the last accepted plan's prediction
 MASS_VS_PLAN_PCT = 3.0
-#: flights known to miss that goal.  Not the engine any more: with plans the engine can fly (flight_sw.engine_plan)
-#: the flown mass at the hand-over to the terminal phase is within 0.1 % of the last plan's in all four flights;
-#: the terminal phase's longer, gentler landing burn (gnc.control.terminal) then uses 3 % of the final mass more
-#: than the plan's (e.g. nominal: 972 kg against 745 kg).  Strict, so a fix shows as XPASS.
-MASS_GOAL_MISSED = {"nominal": "3.07 % measured", "SCVxTime2": "3.15 % measured"}
+#: flights known to miss that goal (strict xfail, so a fix shows as XPASS): none since the plans respect the
+#: engine (flight_sw.engine_plan, issue 13; nominal 3.18 % and SCVxTime2 3.73 % before).  What is left of the
+#: gap is the terminal phase's longer landing burn (gnc.control.terminal): the flown mass at the hand-over is
+#: within 0.1 % of the last plan's in all four flights.
+MASS_GOAL_MISSED: dict[str, str] = {}
 #: seconds of powered descent the engine may be held at its floor above the plan's demand: the FOH ramps into
-#: and out of a planned coast (12.5 s in the nominal flight with the paper's T ~ 0 coasts, 1.1 s with explicit ones)
+#: and out of a planned coast (the nominal flight: 12.5 s with the paper's T ~ 0 coasts, 0.2 s with explicit ones)
 FLOOR_ABOVE_PLAN_MAX_S = 2.0
 
 

@@ -105,7 +105,8 @@ class _RecordingSolver:
     def solve(self, x0, q0_fixed=False, reference=None, budget_s=None):
         pr = self.problem
         sch = pr.thrust_schedule
-        self.seen.append(None if sch is None else (sch.lit.copy(), sch.coast.copy()))
+        self.seen.append(None if sch is None else (sch.lit.copy(), sch.coast.copy(), sch.band_lo.copy(),
+                                                   sch.band_hi.copy()))
         X, U, sigma = cold_guess(np.asarray(x0, float), pr.final_state(), K, 58.0, pr.env.g0_m_s2,
                                  pr.vehicle.mass.dry_mass_kg, q0_fixed, pr.vehicle.engine.thrust_max_n)
         U[8:14] *= 0.0 if sch is None or sch.lit[10] == 0 else 1.0     # the relaxed plan coasts at 8-13
@@ -124,8 +125,9 @@ def test_lit_with_no_relight_left_is_planned_lit_at_the_floor_on_every_node():
     g.engine = _state(lit=True, coasts=0)
     r = g.solve(x0, True)
     assert len(inner.seen) == 1
-    lit, coast = inner.seen[0]
+    lit, coast, band_lo, band_hi = inner.seen[0]
     assert np.all(lit == 1.0) and np.all(coast == 0.0)
+    assert np.all(band_lo == 0.0) and np.all(np.isinf(band_hi))          # a cold plan: nothing to hold
     assert r.thrust_schedule is inner.problem.thrust_schedule and r.engine_plan["chosen"] == "lit throughout"
     m = IgnitionManager(EngineLimits(ignitions_max=1))
     m.start(0.0, lit=True)
@@ -147,6 +149,22 @@ def test_a_coast_allowed_solves_relaxed_then_the_explicit_candidates_and_keeps_t
     assert r.engine_plan["chosen"] == "coasts at nodes 8-13"
     assert inner.problem.thrust_schedule.windows == [(8, 14)]
     assert [c["status"] for c in r.engine_plan["candidates"]] == ["converged", "converged"]
+
+
+def test_a_replan_keeps_the_previous_plan_s_thrust_on_the_nodes_flown_before_its_release():
+    inner = _RecordingSolver()
+    g = EngineAwareGuidance(inner)
+    x0, _ = inner.problem.initial_state()
+    U = np.zeros((K, 3))
+    U[:, 0] = np.linspace(300e3, 100e3, K)
+    g.engine = _state(lit=True, coasts=0, hold=3.0)
+    g.solve(x0, True, reference=(np.repeat(x0[None], K, axis=0), U, 58.0))
+    _lit, _coast, band_lo, band_hi = inner.seen[0]
+    k = held_nodes(3.0, 58.0, K)
+    assert k == 2
+    assert np.allclose(band_lo[:k], 0.95 * U[:k, 0]) and np.allclose(band_hi[:k], 1.05 * U[:k, 0])
+    assert np.all(band_lo[k:] == 0.0) and np.all(np.isinf(band_hi[k:]))
+    assert inner.problem.thrust_schedule.band_hi[0] == pytest.approx(1.05 * 300e3)   # the acceptance sees it
 
 
 def test_no_engine_state_and_failed_relaxed_solves_keep_the_plain_plan():

@@ -102,3 +102,27 @@ def test_a_scheduled_solve_coasts_where_told_and_burns_at_or_above_the_floor_els
         v = constraint_violations(pr, r.X, r.U, r.Gamma)
         assert v["thrust_min"] <= 200.0 and v["thrust_max"] <= 1.0
     pr.thrust_schedule = None
+
+
+def test_a_hold_band_keeps_the_first_nodes_magnitude_and_never_crosses_the_floor():
+    pr = GuidanceProblem.from_files("SCVxTime2", nodes=K)
+    L = _layout(pr)
+    _, b, _ = new_values(L)
+    X = _ref(pr)
+    prev = np.full(K, 200e3)
+    prev[1] = 5e3                                        # below the floor: the band cannot take the plan under it
+    s = ThrustSchedule.lit_throughout(K).hold(3, prev, 0.05)
+    assert np.all(s.band_lo[3:] == 0.0) and np.all(np.isinf(s.band_hi[3:]))
+    pr.thrust_schedule = s
+    try:
+        lo = np.empty(K)
+        write_thrust_bounds(pr, X, lo, b, L)
+        du = pr.scaling.u
+        hi = b[L.r_thi] * du
+        floor = ThrustSchedule.lit_throughout(K).floor_n(pr, X)
+        assert lo[0] * du == pytest.approx(190e3) and hi[0] == pytest.approx(210e3)
+        assert lo[1] * du == pytest.approx(floor[1]) and hi[1] == pytest.approx(floor[1])     # pinned at the floor
+        assert np.allclose(lo[3:] * du, floor[3:]) and np.allclose(hi[3:], pr.vehicle.engine.thrust_max_n)
+        assert np.allclose(s.ceiling_n(pr, X), hi) and np.allclose(s.floor_n(pr, X), lo * du)
+    finally:
+        pr.thrust_schedule = None
