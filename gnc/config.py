@@ -233,6 +233,7 @@ class Guidance:
     ptr_weight_factor: float = 2.0
     # PTR: factor of the trust-region weight on the axial thrust columns (gnc.guidance.trust.trust_metric)
     ptr_trust_thrust_axial: float = 1.0
+    ptr_w_nu: float = 0.0              # PTR: virtual-control weight (gnc.guidance.trust.virtual_control_weight; 0: the set's)
     ptr_trust_translation: float = 1.0     # ... on mass, position, velocity and sigma
     # fidelity of a PTR step (unplanned re-integrated defect per unit step): rejected above max, relax under
     ptr_fidelity_max: float = 0.03
@@ -275,6 +276,7 @@ class Guidance:
         require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
                  and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
                  "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")
+        require(self.ptr_w_nu >= 0, "ptr_w_nu: must be >= 0")
         require(self.ptr_trust_thrust_axial > 0, "ptr_trust_thrust_axial: must be > 0")
         require(self.ptr_weight_factor >= 1.0 and 0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
                  "ptr: need ptr_weight_factor >= 1 and 0 < ptr_fidelity_relax <= ptr_fidelity_max")

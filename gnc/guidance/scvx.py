@@ -45,7 +45,7 @@ from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Sub
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
 from gnc.guidance.trust import (TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight, stationary,
-                                stc_weight, trust_metric, write_cost)
+                                stc_weight, trust_metric, virtual_control_weight, write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
@@ -151,14 +151,13 @@ class SCvxGuidance:
     def _merit(self, X, U, sigma, Gamma, ws, h_stc) -> tuple[float, float, float]:
         """``(J, cost, worst relative defect)`` of a trajectory discretised in ``ws``."""
         pr = self.problem
-        w = pr.weights
         cost = objective(pr, X, U, sigma, Gamma)
         d = self._defects(ws, X)
         stc_pen = 0.0
         if pr.settings.stc_enable:
             stc_pen = stc_weight(pr) * float(np.sum(np.maximum(h_stc, 0.0, out=self._h_pos)))
         d_max = float(np.max(np.abs(d, out=self._d_abs)))
-        return cost + w.w_nu * float(np.linalg.norm(d)) + stc_pen, cost, d_max
+        return cost + virtual_control_weight(pr) * float(np.linalg.norm(d)) + stc_pen, cost, d_max
 
     def _stc_violation(self, h_stc) -> float:
         return float(np.max(h_stc)) if self.problem.settings.stc_enable else 0.0
@@ -342,7 +341,7 @@ class SCvxGuidance:
             self._stc(Xc, self._stc_h_cand, candidate=True)
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
             model_c = objective_model(pr, Xc, Uc, sig_c, Gc, sigma, usage(pr, U, Gamma))
-            L_c = model_c + pr.weights.w_nu * nu_norm + stc_weight(pr) * beta_sum * L.st.stc
+            L_c = model_c + virtual_control_weight(pr) * nu_norm + stc_weight(pr) * beta_sum * L.st.stc
             pred = J_ref - L_c
             actual = J_ref - J_c
             rho = actual / pred if abs(pred) > 1e-12 else (1.0 if actual >= -1e-12 else -1.0)

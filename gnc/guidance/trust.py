@@ -56,12 +56,23 @@ class TrustRegionInstance(SolverInstance):
             self._p_dirty = True
 
 
+def virtual_control_weight(pr) -> float:
+    """Price ``w_nu`` of the virtual control (Eq. 20) in the subproblem and the merit.  Paper: the case's weight
+    set (Table 1).  PTR: its own ``ptr_w_nu`` -- the weight sets are parameters of the paper's algorithm (PTR
+    ignores their w_Delta, w_sigma), and set 2's w_nu = 1e5 left the quadratic trust region 8/8 unconverged
+    where 1e3 converges them (measured on Table 2; 0 keeps the set's)."""
+    s = pr.settings
+    if s.algorithm == "ptr" and s.ptr_w_nu > 0.0:
+        return s.ptr_w_nu
+    return pr.weights.w_nu
+
+
 def stc_weight(pr) -> float:
     """Price of the AoA buffer beta (Eq. 17) in the subproblem and the merit.  PTR: never below the
     virtual-control weight -- both are exact penalties, and with weight set 2 (w_nu = 1e5) a 1e3 buffer made
     violating Eq. 10 by 80 m/s of ``c_alpha`` cheaper than a 1e-3 defect (set 2: 0/8 converged, measured)."""
     s = pr.settings
-    return max(s.stc_buffer_weight, pr.weights.w_nu) if s.algorithm == "ptr" else s.stc_buffer_weight
+    return max(s.stc_buffer_weight, virtual_control_weight(pr)) if s.algorithm == "ptr" else s.stc_buffer_weight
 
 
 def next_radius(s, radius: float, rho: float, accepted: bool) -> float:
@@ -139,7 +150,7 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
     if w_u:
         c[L.c_thrust_cols] += w_u * (sigma / ds) * trapezoid_weights(pr.K)
         c[L.isig] += w_u * usage(pr, U, Gamma)
-    c[L.is_nu] = w.w_nu
+    c[L.is_nu] = virtual_control_weight(pr)
     if L.st.stc:
         c[L.ibeta] = stc_weight(pr)
     if ptr:

@@ -43,3 +43,20 @@ def test_quadratic_trust_term_is_centred_on_the_reference_in_its_metric(axial):
 def test_metric_is_validated():
     with pytest.raises(Exception, match="ptr_trust_thrust_axial"):
         _ptr(ptr_trust_thrust_axial=0.0).settings.validate()
+
+
+def test_virtual_control_weight_is_ptr_own_and_the_weight_set_for_the_paper_loop():
+    from gnc.guidance.trust import stc_weight, virtual_control_weight
+    for case, w_set in (("SCVxTime1", 1), ("SCVxTime2", 2)):
+        paper = GuidanceProblem.from_files(case, nodes=5)
+        assert paper.settings.algorithm == "paper"
+        assert virtual_control_weight(paper) == paper.settings.weights(w_set).w_nu
+        assert stc_weight(paper) == paper.settings.stc_buffer_weight
+        s = dataclasses.replace(paper.settings, algorithm="ptr")
+        ptr = GuidanceProblem(paper.vehicle, paper.env, paper.scenario, s, paper.case, paper.K)
+        assert virtual_control_weight(ptr) == s.ptr_w_nu > 0
+        # the AoA buffer is never cheaper than the virtual control it competes with (both exact penalties)
+        assert stc_weight(ptr) >= virtual_control_weight(ptr)
+        s0 = dataclasses.replace(s, ptr_w_nu=0.0)                  # 0: the weight set's
+        ptr0 = GuidanceProblem(paper.vehicle, paper.env, paper.scenario, s0, paper.case, paper.K)
+        assert virtual_control_weight(ptr0) == s.weights(w_set).w_nu
