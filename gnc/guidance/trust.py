@@ -12,8 +12,67 @@ from __future__ import annotations
 
 import numpy as np
 
+from gnc.guidance.backend import SolverInstance, trust_columns
 from gnc.guidance.problem import trapezoid_weights, usage, usage_weight
-from gnc.models.dynamics import I_M
+from gnc.models.dynamics import I_M, I_Q, NU, NX
+
+
+def trust_metric(s, K: int) -> np.ndarray:
+    """Per-column factors of the PTR quadratic trust region, in :func:`gnc.guidance.backend.trust_columns` order
+    (X row-major, U row-major, sigma): 1 everywhere but the axial thrust ``T_x`` (``ptr_trust_thrust_axial``).
+
+    Why the axial thrust is cheaper: the time of flight moves with the *timing* of the burn, a change of
+    O(T_max) at a few nodes, while its gradient per node is small (about 0.015 per scaled T_max on Table 2): a
+    unit metric turns the march into ~1000 iterations of 0.007 s (measured).  ``T_x`` enters the translational
+    dynamics linearly (through ``C_IB(q) T / m``, whose attitude part keeps its own trust term) and the mass flow
+    through |T|; the lateral components drive the unstable attitude dynamics and keep the full weight.
+    Guarded by ``tests/unit/gnc/guidance/test_trust.py``.
+    """
+    xs = np.ones((K, NX))
+    xs[:, :I_Q] = s.ptr_trust_translation
+    us = np.ones((K, NU))
+    us[:, 0] = s.ptr_trust_thrust_axial
+    return np.concatenate([xs.ravel(), us.ravel(), [s.ptr_trust_translation]])
+
+
+class TrustRegionInstance(SolverInstance):
+    """A :class:`gnc.guidance.backend.SolverInstance` whose quadratic trust region carries the per-column
+    factors of :func:`trust_metric` (``P = 2 w diag(metric)``)."""
+
+    def __init__(self, problem, q0_fixed: bool):
+        super().__init__(problem, q0_fixed)
+        L = self.layout
+        self.metric = trust_metric(problem.settings, L.st.K)
+        self.metric_x = self.metric[:L.st.K * NX].reshape(L.st.K, NX)
+        self.metric_u = self.metric[L.st.K * NX:-1].reshape(L.st.K, NU)
+        if self.quadratic:       # P's diagonal is stored in column order, which is trust_columns' order
+            assert np.array_equal(self.P.indices, trust_columns(L))
+
+    def set_ptr_weight(self, w: float) -> None:
+        """Weight ``w`` of the quadratic trust-region term: ``P = 2 w diag(metric)``."""
+        if self.quadratic and w != self.ptr_weight:
+            np.multiply(self.metric, 2.0 * w, out=self.P.data)
+            self.ptr_weight = float(w)
+            self._p_dirty = True
+
+
+def virtual_control_weight(pr) -> float:
+    """Price ``w_nu`` of the virtual control (Eq. 20) in the subproblem and the merit.  Paper: the case's weight
+    set (Table 1).  PTR: its own ``ptr_w_nu`` -- the weight sets are parameters of the paper's algorithm (PTR
+    ignores their w_Delta, w_sigma), and set 2's w_nu = 1e5 left the quadratic trust region 8/8 unconverged
+    where 1e3 converges them (measured on Table 2; 0 keeps the set's)."""
+    s = pr.settings
+    if s.algorithm == "ptr" and s.ptr_w_nu > 0.0:
+        return s.ptr_w_nu
+    return pr.weights.w_nu
+
+
+def stc_weight(pr) -> float:
+    """Price of the AoA buffer beta (Eq. 17) in the subproblem and the merit.  PTR: never below the
+    virtual-control weight -- both are exact penalties, and with weight set 2 (w_nu = 1e5) a 1e3 buffer made
+    violating Eq. 10 by 80 m/s of ``c_alpha`` cheaper than a 1e-3 defect (set 2: 0/8 converged, measured)."""
+    s = pr.settings
+    return max(s.stc_buffer_weight, virtual_control_weight(pr)) if s.algorithm == "ptr" else s.stc_buffer_weight
 
 
 def next_radius(s, radius: float, rho: float, accepted: bool) -> float:
@@ -32,14 +91,15 @@ def alignment(dz: np.ndarray, dz_prev: np.ndarray) -> float:
     return float(dz @ dz_prev) / n if n > 0.0 else 0.0
 
 
-def accept_ptr(s, dmax: float, nu_norm: float, step: float) -> tuple[bool, float]:
+def accept_ptr(s, dmax: float, nu_norm: float, step: float, d_ref: float = 0.0) -> tuple[bool, float]:
     """PTR acceptance: ``(accepted, fidelity)``.  The trust region is there to keep the linear model valid, so
     a step is judged by its own linearisation error -- the candidate's worst re-integrated defect less what the
     subproblem planned (its virtual control), per unit of step -- not by the merit, whose defect term turns
     over with every step.  A candidate already feasible to ``tol_virtual`` is accepted whatever its step."""
     unplanned = max(dmax - nu_norm, 0.0)
     fidelity = unplanned / max(step, 1e-12)
-    ok = bool(np.isfinite(dmax) and (fidelity <= s.ptr_fidelity_max or unplanned < s.tol_virtual))
+    ok = bool(np.isfinite(dmax) and (fidelity <= s.ptr_fidelity_max or unplanned < s.tol_virtual
+                                      or dmax < s.ptr_defect_progress * d_ref))
     return ok, fidelity
 
 
@@ -74,7 +134,7 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
     The case cost, the sigma * usage term to first order about the reference (see
     :func:`gnc.guidance.problem.objective_model`), ``w_nu s_nu`` and the STC buffer price; then the paper's
     ``w_Delta s_Delta + w_sigma Delta_sigma`` or PTR's ``w |z - z_bar|^2 = w z'z - 2 w z_bar'z + const``
-    (``P = 2 w I`` in :class:`gnc.guidance.backend.SolverInstance`, ``radius`` = w).
+    (``P = 2 w diag(metric)`` in :class:`TrustRegionInstance`, ``radius`` = w).
     """
     L = inst.layout
     c = inst.c
@@ -90,13 +150,13 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
     if w_u:
         c[L.c_thrust_cols] += w_u * (sigma / ds) * trapezoid_weights(pr.K)
         c[L.isig] += w_u * usage(pr, U, Gamma)
-    c[L.is_nu] = w.w_nu
+    c[L.is_nu] = virtual_control_weight(pr)
     if L.st.stc:
-        c[L.ibeta] = pr.settings.stc_buffer_weight
+        c[L.ibeta] = stc_weight(pr)
     if ptr:
         inst.set_ptr_weight(radius)
-        c[L.iX] -= 2.0 * radius * Xh
-        c[L.iU] -= 2.0 * radius * Uh
+        c[L.iX] -= 2.0 * radius * inst.metric_x * Xh
+        c[L.iU] -= 2.0 * radius * inst.metric_u * Uh
         c[L.isig] -= 2.0 * radius * sigma / ds
         if L.iG.size and pr.settings.lossless_gap_weight:     # scaled with w: Clarabel's gap is relative
             write_gap_penalty(c, L, U, pr.settings.lossless_gap_weight * max(1.0, radius / pr.settings.ptr_weight))
