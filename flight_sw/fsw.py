@@ -32,6 +32,7 @@ from typing import Callable
 import numpy as np
 
 from flight_sw import telemetry as tm
+from flight_sw.engine_plan import EngineAwareGuidance
 from flight_sw.fallback import FallbackPlans
 from flight_sw.guidance_task import GuidanceWorker
 from flight_sw.modes import Mode, ModeManager
@@ -64,7 +65,7 @@ class FlightSoftware:
         self._guidance_factory = guidance_factory or self._same_problem_guidance
         if solver is None:
             solver = self._guidance_factory(g.case, g.nodes)
-        self.solver = solver
+        self.solver = solver = self._engine_aware(solver)
         self.problem = solver.problem
         sp = p.scheduler
         self.tick_s = sp.tick_s
@@ -120,8 +121,8 @@ class FlightSoftware:
             self.faults["start-without-valid-sensor"] += 1
             return
         g = self.params.guidance
-        info = self.worker.request(self.t_s, self._good[S_X:S_X_END], latency_s=g.initial_latency_s,
-                                   budget_s=g.initial_budget_s)
+        info = self._plan_request(self.worker, self.t_s, self._good[S_X:S_X_END], g.initial_latency_s,
+                                  g.initial_budget_s)
         self.note_guidance(info)
         if info is not None and not info.accepted and g.fallback_case:
             fb = self._fallback_request(self._good[S_X:S_X_END])
@@ -147,16 +148,37 @@ class FlightSoftware:
         self.fallback_requests += 1
         try:
             if self._fallback_solver is None:
-                self._fallback_solver = self._guidance_factory(g.fallback_case, self.problem.K)
+                self._fallback_solver = self._engine_aware(self._guidance_factory(g.fallback_case, self.problem.K))
             worker = GuidanceWorker(self._fallback_solver, g, self.params.scheduler.guidance_budget_s, self.store,
                                     self.clock)
-            info = worker.request(self.t_s, x_now, latency_s=g.initial_latency_s, budget_s=g.initial_budget_s)
+            info = self._plan_request(worker, self.t_s, x_now, g.initial_latency_s, g.initial_budget_s)
         except Exception as exc:              # noqa: BLE001 -- no exception escapes the flight software
             self.faults[f"fallback-error: {type(exc).__name__}"] += 1
             return None
         if info is not None:
             self.events.append({"t_s": info.request_t_s, "event": "fallback-guidance", "case": g.fallback_case})
             self.note_guidance(info)
+        return info
+
+    def _engine_aware(self, solver):
+        """``solver`` inside the engine's mode sequence (:mod:`flight_sw.engine_plan`), if configured."""
+        if self.params.guidance.engine_aware and not isinstance(solver, EngineAwareGuidance):
+            return EngineAwareGuidance(solver)
+        return solver
+
+    def _plan_request(self, worker, t_s: float, x_now, latency_s: float | None = None, budget_s=None):
+        """``worker.request`` with the engine's state at ``t_s`` for an engine-aware solver (released
+        ``latency_s`` later: default the worst case, or the budget with measured latencies), its choice logged."""
+        solver, g = worker.solver, self.params.guidance
+        aware = isinstance(solver, EngineAwareGuidance)
+        if aware:
+            lat = latency_s if latency_s is not None else (
+                g.worst_case_latency_s if g.latency == "worst_case" else self.params.scheduler.guidance_budget_s)
+            solver.engine = self.controller.ignition.state(t_s, lat)
+        info = worker.request(t_s, x_now, latency_s=latency_s, budget_s=budget_s)
+        if aware and solver.last_choice:
+            self.events.append({"t_s": t_s, "event": "engine-plan", **solver.last_choice})
+            solver.last_choice = {}
         return info
 
     def _same_problem_guidance(self, case: str, nodes: int):
@@ -338,7 +360,7 @@ class FlightSoftware:
                 return
             t = float(self._good[S_T])
             self.guidance_from_last_good += 1
-        info = self.worker.request(t, self._good[S_X:S_X_END])
+        info = self._plan_request(self.worker, t, self._good[S_X:S_X_END])
         self.note_guidance(info)
 
     def note_guidance(self, info) -> None:
