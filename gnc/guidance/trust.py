@@ -3,9 +3,11 @@ vector of the subproblem (Eqs. 19-26) for either algorithm.
 
 * Paper (Eqs. 19-21): the hard radius ``Delta[k] <= R`` after the ratio test (:func:`next_radius`), the
   linear penalties ``w_Delta |Delta| + w_sigma Delta_sigma`` in the cost.
-* PTR: the weight ``w`` of the quadratic term ``w (|X - X_bar|^2 + |U - U_bar|^2 + (sigma - sigma_bar)^2)``
+* PTR: the weight ``w`` of the quadratic term ``w |z - z_bar|^2_M`` over the scaled X, U and sigma
   (:func:`next_weight`), judged on the step's *fidelity* -- its candidate's re-integrated defect that the
-  subproblem did not plan for, per unit of step -- and on the alignment of consecutive steps.
+  subproblem did not plan for, per unit of step -- and on the alignment of consecutive steps.  The metric
+  ``M`` (:func:`trust_metric`, :class:`TrustRegionInstance`) is 1 but on the axial thrust; the virtual control
+  and the AoA buffer have PTR's own prices (:func:`virtual_control_weight`, :func:`stc_weight`).
 * :func:`stationary` -- the step half of the convergence test.
 """
 from __future__ import annotations
