@@ -39,6 +39,7 @@ class Plan:
     embersarc: bool = True
     loop_study_cases: tuple = ("SCVxTime1", "LosslessTime2")
     loop_study_reps: int = 3
+    cases_study: bool = True         # bench/cases_study.py: settings over the 16 cases (full mode)
     quick: bool = False
     notes: list = field(default_factory=list)
 
@@ -47,7 +48,7 @@ class Plan:
         return cls(reps=3, scaling_Ks=(10, 50), scaling_cases=("SCVxTime1",), scaling_reps=2,
                    baselines=(("param", "CLARABEL"),), baseline_cases=("SCVxTime1",), baseline_reps=2,
                    free_running=False, coldproc=False, loop_study_cases=("SCVxTime1",), loop_study_reps=2,
-                   quick=True)
+                   cases_study=False, quick=True)
 
 
 class Progress:
@@ -92,6 +93,9 @@ def run(plan: Plan, progress) -> dict:
         report["loop_study"] = [loop_settings_study(c, reps=plan.loop_study_reps, progress=progress,
                                                     names=QUICK_VARIANTS if plan.quick else None)
                                 for c in plan.loop_study_cases]
+    if plan.cases_study:
+        from bench.cases_study import cases_study
+        report["cases_study"] = cases_study(progress=progress)
     if plan.coldproc:
         from bench.coldproc import bench_coldproc
         report["coldproc"] = bench_coldproc(progress=progress)

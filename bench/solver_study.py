@@ -19,21 +19,24 @@ from bench.stats import summarize
 
 LOOP_VARIANTS = (
     ("gnc settings", {}, {}),
-    ("iterative refinement off", dict(iterative_refinement_enable=False), {}),
-    ("IR at most 2 steps", dict(iterative_refinement_max_iter=2), {}),
-    ("IR at most 1 step, reltol 1e-10", dict(iterative_refinement_max_iter=1, iterative_refinement_reltol=1e-10), {}),
+    ("iterative refinement on (1e-13 / 1e-12, before)", dict(iterative_refinement_enable=True), {}),
+    ("IR at most 2 steps", dict(iterative_refinement_enable=True, iterative_refinement_max_iter=2), {}),
+    ("IR at most 1 step, reltol 1e-10", dict(iterative_refinement_enable=True, iterative_refinement_max_iter=1,
+                                             iterative_refinement_reltol=1e-10), {}),
     ("static regularisation off", dict(static_regularization_enable=False), {}),
     ("equilibration off", dict(equilibrate_enable=False), {}),
     ("tight everywhere (coarse tol = fine tol)", {}, "tight"),
     ("coarse tol 1e-3", {}, dict(solver_tol_coarse=1e-3)),
     ("IR at most 1 step, reltol 1e-10, abstol 1e-10",
-     dict(iterative_refinement_max_iter=1, iterative_refinement_reltol=1e-10, iterative_refinement_abstol=1e-10), {}),
-    ("IR reltol 1e-9 / abstol 1e-10", dict(iterative_refinement_reltol=1e-9, iterative_refinement_abstol=1e-10), {}),
+     dict(iterative_refinement_enable=True, iterative_refinement_max_iter=1, iterative_refinement_reltol=1e-10,
+          iterative_refinement_abstol=1e-10), {}),
+    ("IR reltol 1e-9 / abstol 1e-10", dict(iterative_refinement_enable=True, iterative_refinement_reltol=1e-9,
+                                           iterative_refinement_abstol=1e-10), {}),
     ("static regularisation 1e-10", dict(static_regularization_constant=1e-10), {}),
     ("static regularisation 1e-11", dict(static_regularization_constant=1e-11), {}),
     ("direct_solve_method faer, 1 thread", dict(direct_solve_method="faer", max_threads=1), {}),
 )
-QUICK_VARIANTS = ("gnc settings", "iterative refinement off", "IR at most 2 steps",
+QUICK_VARIANTS = ("gnc settings", "iterative refinement on (1e-13 / 1e-12, before)", "IR at most 2 steps",
                   "tight everywhere (coarse tol = fine tol)")
 
 
@@ -50,18 +53,16 @@ def _guidance(case: str, K, clarabel_kw: dict, settings_kw):
     return pr, g
 
 
-IR_STOP = ("iterative_refinement_reltol", "iterative_refinement_abstol")
+IR_FIELDS = ("iterative_refinement_enable", "iterative_refinement_reltol", "iterative_refinement_abstol")
 
 
 def apply_settings(inst, clarabel_kw: dict) -> None:
     """Clarabel settings ``clarabel_kw`` on one :class:`gnc.guidance.backend.SolverInstance`, set up again.
-    The refinement stop goes through ``inst.refinement`` (the loop sets reltol / abstol at every solve from
-    its tolerance, which would silently undo a plain setting of them)."""
+    The refinement fields also go into ``inst.refinement`` (the loop sets them at every solve from its
+    tolerance, which would silently undo a plain setting of them)."""
     for k, v in clarabel_kw.items():
         setattr(inst.settings, k, v)
-    if any(k in clarabel_kw for k in IR_STOP):
-        inst.refinement = (clarabel_kw.get(IR_STOP[0], inst.settings.iterative_refinement_reltol),
-                           clarabel_kw.get(IR_STOP[1], inst.settings.iterative_refinement_abstol))
+    inst.refinement = {k: v for k, v in clarabel_kw.items() if k in IR_FIELDS}
     inst.solver = None                       # set up again with the changed settings
 
 

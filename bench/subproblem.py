@@ -65,7 +65,8 @@ def clarabel_cones(cones):
 
 
 def base_settings(tol: float, **kw):
-    """gnc's Clarabel settings (:func:`gnc.guidance.scvx._clarabel_settings`) at tolerance ``tol``, plus ``kw``."""
+    """gnc's Clarabel settings of the paper loop (:func:`gnc.guidance.backend.clarabel_settings`) at tolerance
+    ``tol``, plus ``kw``."""
     s = clarabel.DefaultSettings()
     s.verbose = False
     s.presolve_enable = False
@@ -74,6 +75,9 @@ def base_settings(tol: float, **kw):
     s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = tol
     s.max_iter = 100
     s.direct_solve_method = "qdldl"
+    from gnc.guidance.backend import refinement_settings
+    for k, v in refinement_settings(tol, "paper").items():
+        setattr(s, k, v)
     for k, v in kw.items():
         setattr(s, k, v)
     return s
@@ -246,17 +250,20 @@ def capture_subproblems(case: str = "SCVxTime1", K: int | None = None, reference
 
 # ============================================================================================ settings study
 SETTINGS_VARIANTS = (
-    ("ours (IR on, static+dynamic reg, equilibration, qdldl)", {}),
-    ("iterative refinement off", dict(iterative_refinement_enable=False)),
-    ("IR reltol 1e-8 / abstol 1e-9", dict(iterative_refinement_reltol=1e-8, iterative_refinement_abstol=1e-9)),
-    ("IR at most 2 steps", dict(iterative_refinement_max_iter=2)),
+    ("ours (IR off, static+dynamic reg, equilibration, qdldl)", {}),
+    ("iterative refinement on (1e-13 / 1e-12, before)", dict(iterative_refinement_enable=True)),
+    ("IR reltol 1e-8 / abstol 1e-9", dict(iterative_refinement_enable=True, iterative_refinement_reltol=1e-8,
+                                          iterative_refinement_abstol=1e-9)),
+    ("IR at most 2 steps", dict(iterative_refinement_enable=True, iterative_refinement_max_iter=2)),
     ("static regularisation 1e-7", dict(static_regularization_constant=1e-7)),
     ("static regularisation off", dict(static_regularization_enable=False)),
     ("dynamic regularisation off", dict(dynamic_regularization_enable=False)),
     ("equilibration off", dict(equilibrate_enable=False)),
     ("equilibration 3 passes", dict(equilibrate_max_iter=3)),
-    ("IR at most 1 step, reltol 1e-10", dict(iterative_refinement_max_iter=1, iterative_refinement_reltol=1e-10)),
-    ("IR reltol 1e-9 / abstol 1e-10", dict(iterative_refinement_reltol=1e-9, iterative_refinement_abstol=1e-10)),
+    ("IR at most 1 step, reltol 1e-10", dict(iterative_refinement_enable=True, iterative_refinement_max_iter=1,
+                                             iterative_refinement_reltol=1e-10)),
+    ("IR reltol 1e-9 / abstol 1e-10", dict(iterative_refinement_enable=True, iterative_refinement_reltol=1e-9,
+                                           iterative_refinement_abstol=1e-10)),
     ("direct_solve_method faer, 1 thread", dict(direct_solve_method="faer", max_threads=1)),
     ("direct_solve_method faer, 2 threads", dict(direct_solve_method="faer", max_threads=2)),
 )
@@ -615,17 +622,18 @@ def study(case: str = "SCVxTime1", K: int | None = None, quick: bool = True, pro
     ldl = time_ldl(P0)
     tol0 = problems[0][0]
     br = timed_breakdown(P0, base_settings(tol0))
-    br_noir = timed_breakdown(P0, base_settings(tol0, iterative_refinement_enable=False))
+    br_ir = timed_breakdown(P0, base_settings(tol0, iterative_refinement_enable=True))
     say(f"subproblem study {case}: settings")
     variants = SETTINGS_VARIANTS if not quick else [v for v in SETTINGS_VARIANTS if v[0] in QUICK_SETTINGS]
     sett = settings_study(problems, reps=1 if quick else 3, variants=variants)
     say(f"subproblem study {case}: reformulations")
     ref = reformulation_study(problems, layout, reps=1 if quick else 3, snaps=snaps)
     return dict(case=case, K=pr.K, loop_iterations=res.iterations, subproblems=len(problems),
-                tolerances=[t for t, _ in problems], kkt=size, ldl=ldl, breakdown=br, breakdown_no_ir=br_noir,
+                tolerances=[t for t, _ in problems], kkt=size, ldl=ldl, breakdown=br, breakdown_ir=br_ir,
                 settings=sett, reformulations=ref)
 
 
-QUICK_SETTINGS = ("ours (IR on, static+dynamic reg, equilibration, qdldl)", "iterative refinement off",
+QUICK_SETTINGS = ("ours (IR off, static+dynamic reg, equilibration, qdldl)",
+                  "iterative refinement on (1e-13 / 1e-12, before)",
                   "IR at most 2 steps", "static regularisation off", "equilibration off",
                   "direct_solve_method faer, 1 thread")

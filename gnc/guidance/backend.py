@@ -26,13 +26,44 @@ def refinement_tolerances(tol: float, algorithm: str = "ptr") -> tuple[float, fl
     1e-6), never finer than Clarabel's own 1e-13 / 1e-12 -- instead of always those.  Measured on the
     subproblems of a SCVxTime1 cold solve (bench/subproblem.py): 1.47 -> 1.02 ms per interior-point iteration
     under PTR's quadratic term (paper form: 1.77 -> 1.38 ms) with the same iterations, objectives and cone
-    residuals; a 1e-9 solve still reaches Solved (tests/integration/test_socp_parity.py).  The paper loop keeps
-    Clarabel's values: it reproduces Table 1 as before, and its set-2 paths move with any perturbation of a
-    subproblem (SCVxTime2's closed-loop mass error went from 2.3 % to 3.05 % of the 3 % goal with it)."""
+    residuals; a 1e-9 solve still reaches Solved (tests/integration/test_socp_parity.py).  The paper loop
+    refines only below :data:`REFINE_BELOW_TOL` (:func:`refinement_enabled`), then to Clarabel's own 1e-13 /
+    1e-12."""
     if algorithm != "ptr":
         return 1e-13, 1e-12
     rel = min(max(1e-4 * tol, 1e-13), 1e-8)
     return rel, max(0.1 * rel, 1e-12)
+
+
+#: interior-point tolerances below this get their KKT solves refined in the paper loop too: unrefined, the
+#: static regularisation (1e-8) caps the accuracy -- the loop's 1e-4 / 1e-6 solves end Solved, the 1e-9 solves
+#: of tests/integration/test_socp_parity.py end AlmostSolved
+REFINE_BELOW_TOL = 1e-7
+
+
+def refinement_enabled(algorithm: str, tol: float) -> bool:
+    """Whether Clarabel refines its KKT solves at interior-point tolerance ``tol``: PTR always (stop from
+    :func:`refinement_tolerances`), the paper loop only below :data:`REFINE_BELOW_TOL`.
+
+    Measured side by side on the 16 cases of Table 1 (``python -m bench.cases_study``, cold solve + warm
+    re-plan on a fresh instance each, paper loop, refinement on at 1e-13 / 1e-12 before): 1.9 -> 1.2 ms CPU
+    per interior-point iteration, 9.1 -> 4.2 s for the 16 cold solves, 4.2 -> 1.8 s for the re-plans,
+    subproblems not ``Solved`` 21 -> 11 (cold) and 14 -> 1 (warm), 16/16 converged; set-1 plans within 2 kg of
+    final mass, set-2 plans moved no more than rounding moves them (the same settings on a re-used Clarabel
+    object move them by up to 100 kg cold, 250 kg warm); the closed-loop flights of
+    tests/integration/test_closed_loop.py all land, set 1 within 1.2 kg of before.  Refined to 1e-13 / 1e-12
+    each KKT solve cost about five more solves, and the late tight subproblems of re-plans stalled more often
+    (InsufficientProgress, or MaxIterations at 100 interior-point iterations).  Guarded by
+    tests/unit/gnc/guidance/test_backend.py (an unrefined loop subproblem is Solved, feasible and optimal to
+    its tolerance)."""
+    return algorithm == "ptr" or tol < REFINE_BELOW_TOL
+
+
+def refinement_settings(tol: float, algorithm: str) -> dict:
+    """The iterative-refinement fields of Clarabel's settings for one solve at tolerance ``tol``."""
+    rel, ab = refinement_tolerances(tol, algorithm)
+    return dict(iterative_refinement_enable=refinement_enabled(algorithm, tol), iterative_refinement_reltol=rel,
+                iterative_refinement_abstol=ab)
 
 
 def clarabel_settings(settings) -> "clarabel.DefaultSettings":
@@ -48,7 +79,8 @@ def clarabel_settings(settings) -> "clarabel.DefaultSettings":
     s.tol_feas = tol
     s.max_iter = settings.solver_max_iter
     s.direct_solve_method = settings.solver_method
-    s.iterative_refinement_reltol, s.iterative_refinement_abstol = refinement_tolerances(tol, settings.algorithm)
+    for k, v in refinement_settings(tol, settings.algorithm).items():
+        setattr(s, k, v)
     return s
 
 
@@ -96,9 +128,9 @@ class SolverInstance:
         self.solver = None
         self.setups = 0
         self._p_dirty = True
-        # iterative-refinement stop (reltol, abstol) used instead of refinement_tolerances() at every solve,
-        # None: that rule (bench/solver_study.py sets it to study a setting on the whole loop)
-        self.refinement: tuple[float, float] | None = None
+        # iterative-refinement fields that override refinement_settings() at every solve (keys of it; empty:
+        # the rule).  bench/solver_study.py sets them to study a setting on the whole loop
+        self.refinement: dict = {}
 
     def set_ptr_weight(self, w: float) -> None:
         """Weight of the quadratic trust-region term (``P = 2 w I`` on :func:`trust_columns`)."""
@@ -111,8 +143,10 @@ class SolverInstance:
         self.settings.time_limit = max(time_limit, 1e-3)
         if tol is not None:
             self.settings.tol_gap_abs = self.settings.tol_gap_rel = self.settings.tol_feas = tol
-            rel, ab = self.refinement or refinement_tolerances(tol, "ptr" if self.quadratic else "paper")
-            self.settings.iterative_refinement_reltol, self.settings.iterative_refinement_abstol = rel, ab
+            ir = refinement_settings(tol, "ptr" if self.quadratic else "paper")
+            ir.update(self.refinement)
+            for k, v in ir.items():
+                setattr(self.settings, k, v)
         if self.solver is None or not self.solver.is_data_update_allowed():
             self.solver = clarabel.DefaultSolver(self.P, self.c, self.A, self.b, self.cones, self.settings)
             self.setups += 1

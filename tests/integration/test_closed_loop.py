@@ -31,7 +31,10 @@ MASS_VS_PLAN_PCT = 3.0
 #: flights known to miss that goal since the plant's engine has 3 ignitions (plant.engine): the plans coast at
 #: T ~ 0 (Eq. 12, T_min = 0), which the engine flies lit at its 10 % floor once no relight is left.  Open in
 #: issue 13 ("plans the engine can fly": coasts planned by the guidance); strict, so a fix shows as XPASS.
-MASS_GOAL_MISSED = {"nominal": "3.18 % measured", "SCVxTime2": "3.73 % measured"}
+#: Empty since the paper loop's KKT solves are no longer refined (gnc/guidance/backend.refinement_enabled): the
+#: nominal flight then measures 2.48 % (was 3.18 %) and SCVxTime2 1.41 % (was 3.73 %) -- other plans of the
+#: same chaotic set-2 loop, not a fix of issue 13 (the coasts are still flown at the floor).
+MASS_GOAL_MISSED: dict = {}
 
 
 @pytest.fixture(scope="module")

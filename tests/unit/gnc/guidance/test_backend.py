@@ -1,0 +1,58 @@
+"""gnc.guidance.backend: the paper loop's subproblems solved without iterative refinement are still solved to
+the interior-point tolerance: Solved, feasible to it, and the objective of the refined solve up to what the
+feasibility tolerance is worth under the virtual-control penalty (a defect residual r costs w_nu r)."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from gnc.guidance.backend import refinement_enabled
+from gnc.guidance.problem import GuidanceProblem
+from gnc.guidance.scvx import SCvxGuidance
+from gnc.guidance.socp import NONNEG, ZERO
+
+
+def cone_violation(snap, x) -> float:
+    """Largest violation of ``b - A x`` in the layout's cones (scaled units)."""
+    L = snap.layout
+    A = sp.csc_matrix((snap.data, L.indices, L.indptr), shape=(L.m, L.n))
+    s, worst, r = snap.b - A @ x, 0.0, 0
+    for kind, d in L.cones:
+        w = s[r:r + d]
+        worst = max(worst, float(np.max(np.abs(w))) if kind == ZERO else float(max(0.0, -np.min(w)))
+                    if kind == NONNEG else float(max(0.0, np.linalg.norm(w[1:]) - w[0])))
+        r += d
+    return worst
+
+
+def captured(case: str):
+    """The first and the last subproblems of a cold solve (K = 10), with the tolerance the loop used."""
+    pr = GuidanceProblem.from_files(case, nodes=10)
+    g = SCvxGuidance(pr)
+    seen = []
+    g.on_subproblem = lambda it, snap, tol, sub: seen.append((tol, snap()))
+    x0, q0 = pr.initial_state()
+    g.solve(x0, q0)
+    return pr, [seen[0], seen[-1]]
+
+
+@pytest.mark.parametrize("case", ["SCVxTime1", "LosslessMass2"])
+def test_unrefined_paper_subproblem_matches_the_refined_one(case):
+    pr, subs = captured(case)
+    assert pr.settings.algorithm == "paper"
+    for tol, snap in subs:
+        assert not refinement_enabled("paper", tol) and refinement_enabled("ptr", tol)
+        inst = snap.instance
+        assert inst.settings.iterative_refinement_enable is False
+        plain = snap.solve_clarabel(tol)
+        x_plain, obj_plain, st_plain = np.array(plain.x), plain.obj_val, str(plain.status)
+        inst.settings.iterative_refinement_enable = True
+        inst.solver = None
+        refined = snap.solve_clarabel(tol)
+        inst.settings.iterative_refinement_enable = False
+        inst.solver = None
+        assert st_plain == "Solved", (tol, st_plain)          # the refined one may stall (InsufficientProgress)
+        v_plain, v_ref = cone_violation(snap, x_plain), cone_violation(snap, np.array(refined.x))
+        assert v_plain <= 10 * tol * max(1.0, float(np.max(np.abs(snap.b))))
+        w_nu = float(snap.c[snap.layout.is_nu])
+        assert abs(obj_plain - refined.obj_val) <= 10 * tol * max(1.0, abs(refined.obj_val)) + 2 * w_nu * max(
+            v_plain, v_ref)
