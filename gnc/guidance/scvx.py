@@ -37,7 +37,6 @@ import time
 
 import numpy as np
 
-from gnc.guidance.backend import SolverInstance
 from gnc.guidance.discretize import Workspace, discretize
 from gnc.guidance.problem import (GuidanceProblem, aoa_linearisation, objective, objective_model, stc_linearisation,
                                   thrust_lower_bounds, usage)
@@ -45,7 +44,8 @@ from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Sub
                                   TrajectoryBuffer, clarabel_subsolution, make_result, snapshot)
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
-from gnc.guidance.trust import accept_ptr, alignment, next_radius, next_weight, stationary, write_cost
+from gnc.guidance.trust import (TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight, stationary,
+                                stc_weight, trust_metric, virtual_control_weight, write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
@@ -64,7 +64,7 @@ class SCvxGuidance:
     def __init__(self, problem: GuidanceProblem):
         self.problem = problem
         K = problem.K
-        self._instances: dict[bool, SolverInstance] = {}
+        self._instances: dict[bool, TrustRegionInstance] = {}
         self._ws = [Workspace(K), Workspace(K)]
         sc = problem.scaling
         self.dx = np.array(sc.x)
@@ -86,6 +86,8 @@ class SCvxGuidance:
         # PTR: the last step and the accepted one before it (scaled X, U, sigma), for their alignment
         self._dz, self._dz_prev = np.zeros(K * (NX + NU) + 1), np.zeros(K * (NX + NU) + 1)
         self._nx, self._nu = np.empty(K), np.empty(K)
+        # PTR: steps are measured in the metric of the trust region (gnc.guidance.trust.trust_metric)
+        self._sqrt_mu = np.sqrt(trust_metric(problem.settings, K)[K * NX:-1].reshape(K, NU))
         self._h_pos = np.empty(K)
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
         self._sig_bounds = (0.0, np.inf)
@@ -114,9 +116,9 @@ class SCvxGuidance:
         self._assemble(self.instance(q0_fixed), self._ws[1], X, U, sigma, Gamma, x0, xf, 1.0)
 
     # ------------------------------------------------------------------ helpers
-    def instance(self, q0_fixed: bool) -> SolverInstance:
+    def instance(self, q0_fixed: bool) -> TrustRegionInstance:
         if q0_fixed not in self._instances:
-            self._instances[q0_fixed] = SolverInstance(self.problem, q0_fixed)
+            self._instances[q0_fixed] = TrustRegionInstance(self.problem, q0_fixed)
         return self._instances[q0_fixed]
 
     def _defects(self, ws: Workspace, X: np.ndarray) -> np.ndarray:
@@ -149,14 +151,13 @@ class SCvxGuidance:
     def _merit(self, X, U, sigma, Gamma, ws, h_stc) -> tuple[float, float, float]:
         """``(J, cost, worst relative defect)`` of a trajectory discretised in ``ws``."""
         pr = self.problem
-        w = pr.weights
         cost = objective(pr, X, U, sigma, Gamma)
         d = self._defects(ws, X)
         stc_pen = 0.0
         if pr.settings.stc_enable:
-            stc_pen = pr.settings.stc_buffer_weight * float(np.sum(np.maximum(h_stc, 0.0, out=self._h_pos)))
+            stc_pen = stc_weight(pr) * float(np.sum(np.maximum(h_stc, 0.0, out=self._h_pos)))
         d_max = float(np.max(np.abs(d, out=self._d_abs)))
-        return cost + w.w_nu * float(np.linalg.norm(d)) + stc_pen, cost, d_max
+        return cost + virtual_control_weight(pr) * float(np.linalg.norm(d)) + stc_pen, cost, d_max
 
     def _stc_violation(self, h_stc) -> float:
         return float(np.max(h_stc)) if self.problem.settings.stc_enable else 0.0
@@ -171,12 +172,15 @@ class SCvxGuidance:
         return out.X, out.U, sub.sigma_hat * sc.sigma, Gc, sub.nu_norm, sub.beta_sum
 
     def _step(self, Xc, Uc, X, U) -> float:
-        """``max_k |dx_k| + |du_k|`` (scaled) between a candidate and the reference."""
+        """``max_k |dx_k| + |du_k|`` (scaled; PTR: ``du`` in the trust-region metric) between a candidate and
+        the reference."""
         dX, dU, nx, nu = self._dX, self._dU, self._nx, self._nu
         np.subtract(Xc, X, out=dX)
         dX /= self.dx
         np.subtract(Uc, U, out=dU)
         dU /= self.problem.scaling.u
+        if self.algorithm == "ptr":
+            dU *= self._sqrt_mu
         nxk = dX.size
         self._dz[:nxk] = dX.ravel()
         self._dz[nxk:-1] = dU.ravel()
@@ -192,7 +196,7 @@ class SCvxGuidance:
         return moved
 
     # ------------------------------------------------------------------ assembly
-    def _assemble(self, inst: SolverInstance, ws: Workspace, X, U, sigma, Gamma, x0, xf, radius):
+    def _assemble(self, inst: TrustRegionInstance, ws: Workspace, X, U, sigma, Gamma, x0, xf, radius):
         """Write the subproblem about ``(X, U, sigma)`` into ``inst``; ``radius`` is the hard radius (paper) or
         the weight of the quadratic trust-region term (ptr)."""
         pr = self.problem
@@ -337,14 +341,14 @@ class SCvxGuidance:
             self._stc(Xc, self._stc_h_cand, candidate=True)
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
             model_c = objective_model(pr, Xc, Uc, sig_c, Gc, sigma, usage(pr, U, Gamma))
-            L_c = model_c + pr.weights.w_nu * nu_norm + pr.settings.stc_buffer_weight * beta_sum * L.st.stc
+            L_c = model_c + virtual_control_weight(pr) * nu_norm + stc_weight(pr) * beta_sum * L.st.stc
             pred = J_ref - L_c
             actual = J_ref - J_c
             rho = actual / pred if abs(pred) > 1e-12 else (1.0 if actual >= -1e-12 else -1.0)
             step = self._step(Xc, Uc, X, U)
             dsig = abs(sig_c - sigma) / max(sigma, 1e-9)
             if ptr:
-                accepted, fidelity = accept_ptr(s, dmax, nu_norm, step)
+                accepted, fidelity = accept_ptr(s, dmax, nu_norm, step, d_ref)
             else:
                 fidelity, accepted = rho, bool(rho >= s.rho_reject)
             history.append(IterationRecord(it, cost_c, J_c, L_c, rho, accepted, nu_norm, dmax, step, radius,
