@@ -27,7 +27,7 @@ import numpy as np
 VARIANTS = (
     ("gnc settings", {}),
     ("noise: gnc settings, Clarabel object re-used", "reuse"),
-    ("iterative refinement on (1e-13 / 1e-12, before)", dict(iterative_refinement_enable=True)),
+    ("iterative refinement off", dict(iterative_refinement_enable=False)),
     ("IR on, stop 1e-10 / 1e-11", dict(iterative_refinement_enable=True, iterative_refinement_reltol=1e-10,
                                        iterative_refinement_abstol=1e-11)),
     ("static regularisation 1e-10", dict(static_regularization_constant=1e-10)),
@@ -35,7 +35,7 @@ VARIANTS = (
     ("Clarabel max_iter 50", dict(max_iter=50)),
 )
 QUICK = ("gnc settings", "noise: gnc settings, Clarabel object re-used",
-         "iterative refinement on (1e-13 / 1e-12, before)")
+         "iterative refinement off")
 
 
 def _guidance(case: str, kw):
@@ -138,7 +138,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.cases_study", description=__doc__.splitlines()[0])
     ap.add_argument("--variants", nargs="*", default=None, help="variant names (default: all)")
     ap.add_argument("--cases", nargs="*", default=None, help="Table 1 case names (default: the 16)")
-    ap.add_argument("--quick", action="store_true", help="gnc settings, the noise reference and IR on only")
+    ap.add_argument("--quick", action="store_true", help="gnc settings, the noise reference and IR off only")
     ap.add_argument("--json", default=None, help="write every figure to this file")
     a = ap.parse_args(argv)
     names = QUICK if a.quick else a.variants

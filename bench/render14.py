@@ -21,7 +21,7 @@ def _per_ip(report) -> list[str]:
 
 def render_subproblem(sub: dict) -> list[str]:
     out = []
-    k, ldl, br, br0 = sub["kkt"], sub["ldl"], sub["breakdown"], sub.get("breakdown_ir", sub.get("breakdown_no_ir"))
+    k, ldl, br, br0 = sub["kkt"], sub["ldl"], sub["breakdown"], sub["breakdown_no_ir"]
     out.append(render_table(
         ["KKT of one subproblem", "n", "m", "nnz(A)", "cones", "SOC", "SOC > 4 (expanded)", "largest SOC",
          "KKT dim", "KKT nnz (upper)", "nnz(L)"],
@@ -33,7 +33,7 @@ def render_subproblem(sub: dict) -> list[str]:
     rows = [["Clarabel, gnc settings", fmt_time(br["cpu_per_ip"]), fmt_time(br["wall"]), fmt_time(br["ip"]),
              fmt_time(br["kkt_update"]), fmt_time(br["kkt_solve"]), f"{br['iterations']:.0f}",
              fmt_ratio(br["ip_over_ldl"])],
-            ["Clarabel, iterative refinement on (before)", fmt_time(br0["cpu_per_ip"]), fmt_time(br0["wall"]),
+            ["Clarabel, iterative refinement off", fmt_time(br0["cpu_per_ip"]), fmt_time(br0["wall"]),
              fmt_time(br0["ip"]), fmt_time(br0["kkt_update"]), fmt_time(br0["kkt_solve"]),
              f"{br0['iterations']:.0f}", fmt_ratio(br0["ip_over_ldl"])],
             [f"one LDL + solve ({ldl['method']})", fmt_time(br["ldl_cpu_s"]), "-", fmt_time(ldl["total_s"]),

@@ -19,7 +19,7 @@ from bench.stats import summarize
 
 LOOP_VARIANTS = (
     ("gnc settings", {}, {}),
-    ("iterative refinement on (1e-13 / 1e-12, before)", dict(iterative_refinement_enable=True), {}),
+    ("iterative refinement off", dict(iterative_refinement_enable=False), {}),
     ("IR at most 2 steps", dict(iterative_refinement_enable=True, iterative_refinement_max_iter=2), {}),
     ("IR at most 1 step, reltol 1e-10", dict(iterative_refinement_enable=True, iterative_refinement_max_iter=1,
                                              iterative_refinement_reltol=1e-10), {}),
@@ -36,7 +36,7 @@ LOOP_VARIANTS = (
     ("static regularisation 1e-11", dict(static_regularization_constant=1e-11), {}),
     ("direct_solve_method faer, 1 thread", dict(direct_solve_method="faer", max_threads=1), {}),
 )
-QUICK_VARIANTS = ("gnc settings", "iterative refinement on (1e-13 / 1e-12, before)", "IR at most 2 steps",
+QUICK_VARIANTS = ("gnc settings", "iterative refinement off", "IR at most 2 steps",
                   "tight everywhere (coarse tol = fine tol)")
 
 

@@ -250,8 +250,8 @@ def capture_subproblems(case: str = "SCVxTime1", K: int | None = None, reference
 
 # ============================================================================================ settings study
 SETTINGS_VARIANTS = (
-    ("ours (IR off, static+dynamic reg, equilibration, qdldl)", {}),
-    ("iterative refinement on (1e-13 / 1e-12, before)", dict(iterative_refinement_enable=True)),
+    ("ours (IR on, static+dynamic reg, equilibration, qdldl)", {}),
+    ("iterative refinement off", dict(iterative_refinement_enable=False)),
     ("IR reltol 1e-8 / abstol 1e-9", dict(iterative_refinement_enable=True, iterative_refinement_reltol=1e-8,
                                           iterative_refinement_abstol=1e-9)),
     ("IR at most 2 steps", dict(iterative_refinement_enable=True, iterative_refinement_max_iter=2)),
@@ -622,18 +622,18 @@ def study(case: str = "SCVxTime1", K: int | None = None, quick: bool = True, pro
     ldl = time_ldl(P0)
     tol0 = problems[0][0]
     br = timed_breakdown(P0, base_settings(tol0))
-    br_ir = timed_breakdown(P0, base_settings(tol0, iterative_refinement_enable=True))
+    br_ir = timed_breakdown(P0, base_settings(tol0, iterative_refinement_enable=False))
     say(f"subproblem study {case}: settings")
     variants = SETTINGS_VARIANTS if not quick else [v for v in SETTINGS_VARIANTS if v[0] in QUICK_SETTINGS]
     sett = settings_study(problems, reps=1 if quick else 3, variants=variants)
     say(f"subproblem study {case}: reformulations")
     ref = reformulation_study(problems, layout, reps=1 if quick else 3, snaps=snaps)
     return dict(case=case, K=pr.K, loop_iterations=res.iterations, subproblems=len(problems),
-                tolerances=[t for t, _ in problems], kkt=size, ldl=ldl, breakdown=br, breakdown_ir=br_ir,
+                tolerances=[t for t, _ in problems], kkt=size, ldl=ldl, breakdown=br, breakdown_no_ir=br_ir,
                 settings=sett, reformulations=ref)
 
 
-QUICK_SETTINGS = ("ours (IR off, static+dynamic reg, equilibration, qdldl)",
-                  "iterative refinement on (1e-13 / 1e-12, before)",
+QUICK_SETTINGS = ("ours (IR on, static+dynamic reg, equilibration, qdldl)",
+                  "iterative refinement off",
                   "IR at most 2 steps", "static regularisation off", "equilibration off",
                   "direct_solve_method faer, 1 thread")

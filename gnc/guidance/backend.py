@@ -27,36 +27,28 @@ def refinement_tolerances(tol: float, algorithm: str = "ptr") -> tuple[float, fl
     subproblems of a SCVxTime1 cold solve (bench/subproblem.py): 1.47 -> 1.02 ms per interior-point iteration
     under PTR's quadratic term (paper form: 1.77 -> 1.38 ms) with the same iterations, objectives and cone
     residuals; a 1e-9 solve still reaches Solved (tests/integration/test_socp_parity.py).  The paper loop
-    refines only below :data:`REFINE_BELOW_TOL` (:func:`refinement_enabled`), then to Clarabel's own 1e-13 /
-    1e-12."""
+    keeps Clarabel's values: it reproduces Table 1 as before, and its set-2 paths move with any perturbation of
+    a subproblem (:func:`refinement_enabled`)."""
     if algorithm != "ptr":
         return 1e-13, 1e-12
     rel = min(max(1e-4 * tol, 1e-13), 1e-8)
     return rel, max(0.1 * rel, 1e-12)
 
 
-#: interior-point tolerances below this get their KKT solves refined in the paper loop too: unrefined, the
-#: static regularisation (1e-8) caps the accuracy -- the loop's 1e-4 / 1e-6 solves end Solved, the 1e-9 solves
-#: of tests/integration/test_socp_parity.py end AlmostSolved
-REFINE_BELOW_TOL = 1e-7
-
-
 def refinement_enabled(algorithm: str, tol: float) -> bool:
-    """Whether Clarabel refines its KKT solves at interior-point tolerance ``tol``: PTR always (stop from
-    :func:`refinement_tolerances`), the paper loop only below :data:`REFINE_BELOW_TOL`.
+    """Whether Clarabel refines its KKT solves at interior-point tolerance ``tol``: always (PTR with the stop of
+    :func:`refinement_tolerances`, the paper loop with Clarabel's 1e-13 / 1e-12).
 
-    Measured side by side on the 16 cases of Table 1 (``python -m bench.cases_study``, cold solve + warm
-    re-plan on a fresh instance each, paper loop, refinement on at 1e-13 / 1e-12 before): 1.9 -> 1.2 ms CPU
-    per interior-point iteration, 9.1 -> 4.2 s for the 16 cold solves, 4.2 -> 1.8 s for the re-plans,
-    subproblems not ``Solved`` 21 -> 11 (cold) and 14 -> 1 (warm), 16/16 converged; set-1 plans within 2 kg of
-    final mass, set-2 plans moved no more than rounding moves them (the same settings on a re-used Clarabel
-    object move them by up to 100 kg cold, 250 kg warm); the closed-loop flights of
-    tests/integration/test_closed_loop.py all land, set 1 within 1.2 kg of before.  Refined to 1e-13 / 1e-12
-    each KKT solve cost about five more solves, and the late tight subproblems of re-plans stalled more often
-    (InsufficientProgress, or MaxIterations at 100 interior-point iterations).  Guarded by
-    tests/unit/gnc/guidance/test_backend.py (an unrefined loop subproblem is Solved, feasible and optimal to
-    its tolerance)."""
-    return algorithm == "ptr" or tol < REFINE_BELOW_TOL
+    Measured and not adopted for the paper loop (``python -m bench.cases_study``, the 16 cases of Table 1, cold
+    solve + warm re-plan on a fresh instance each, same run): unrefined, 1.9 -> 1.2 ms CPU per interior-point
+    iteration, 9.1 -> 4.2 s for the 16 cold solves, 4.2 -> 1.8 s for the re-plans, fewer subproblems not
+    ``Solved`` (21 -> 11 cold, 14 -> 1 warm), 16/16 converged, set-1 plans within 2 kg, set-2 plans moved
+    within the band that rounding alone moves them (up to 100 kg cold, 250 kg warm); the loop's 1e-4 / 1e-6
+    subproblems solve unrefined (tests/unit/gnc/guidance/test_backend.py), the 1e-9 parity solves do not
+    (AlmostSolved).  The closed loop decides against it: with the engine-aware plans of b5a77ed the set-2
+    flights (nominal LosslessTime2, SCVxTime2) then miss the 3 % mass goal (6.7 %, 4.3 %) and hold the engine
+    at its floor for 10 s (tests/integration/test_closed_loop.py)."""
+    return True
 
 
 def refinement_settings(tol: float, algorithm: str) -> dict:

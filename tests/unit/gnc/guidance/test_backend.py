@@ -1,5 +1,5 @@
-"""gnc.guidance.backend: the paper loop's subproblems solved without iterative refinement are still solved to
-the interior-point tolerance: Solved, feasible to it, and the objective of the refined solve up to what the
+"""gnc.guidance.backend, the measured option of refinement_enabled: the paper loop's subproblems solved
+without iterative refinement are still solved to the interior-point tolerance: Solved, feasible to it, and the objective of the refined solve up to what the
 feasibility tolerance is worth under the virtual-control penalty (a defect residual r costs w_nu r)."""
 import numpy as np
 import pytest
@@ -40,16 +40,15 @@ def test_unrefined_paper_subproblem_matches_the_refined_one(case):
     pr, subs = captured(case)
     assert pr.settings.algorithm == "paper"
     for tol, snap in subs:
-        assert not refinement_enabled("paper", tol) and refinement_enabled("ptr", tol)
+        assert refinement_enabled("paper", tol) and refinement_enabled("ptr", tol)
         inst = snap.instance
-        assert inst.settings.iterative_refinement_enable is False
+        inst.refinement = dict(iterative_refinement_enable=False)
+        inst.solver = None
         plain = snap.solve_clarabel(tol)
         x_plain, obj_plain, st_plain = np.array(plain.x), plain.obj_val, str(plain.status)
-        inst.settings.iterative_refinement_enable = True
+        inst.refinement = {}
         inst.solver = None
         refined = snap.solve_clarabel(tol)
-        inst.settings.iterative_refinement_enable = False
-        inst.solver = None
         assert st_plain == "Solved", (tol, st_plain)          # the refined one may stall (InsufficientProgress)
         v_plain, v_ref = cone_violation(snap, x_plain), cone_violation(snap, np.array(refined.x))
         assert v_plain <= 10 * tol * max(1.0, float(np.max(np.abs(snap.b))))
