@@ -18,7 +18,9 @@ software):
   in them) and, while lit, the single burn are solved warm from the relaxed plan, and the better one by the
   case's own cost (ties within ``COST_TIE``: the higher final mass) is the plan.  The chosen schedule stays in
   the problem (the plan store's acceptance checks test the plan against it) and rides on the result
-  (``result.thrust_schedule``, for the asynchronous worker's parent).
+  (``result.thrust_schedule``, for the asynchronous worker's parent).  The active plan is a candidate too:
+  when the best costs more than ``REGRESS_TOL`` above the active plan's remainder (its warm start), the result
+  says so (``engine_plan["regress"]``) and the worker rejects it -- the active plan stays in force.
 
 Every schedule of a warm-started re-plan also keeps the thrust magnitude of its first nodes (those within the
 hold) within ``HOLD_BAND`` of the previous plan's: the vehicle flies the previous plan until the new one is
@@ -42,6 +44,9 @@ __all__ = ["EngineAwareGuidance", "choose_windows", "held_nodes", "COST_TIE"]
 
 #: two candidate plans whose costs differ by less than this (relative) are tied: the heavier one wins
 COST_TIE = 1.0e-3
+#: a re-plan whose cost exceeds the active plan's remaining cost (its warm start) by more than this fraction
+#: is a regression: the flight software keeps the active plan (guidance_task: rejected as ``regress``)
+REGRESS_TOL = 0.2
 #: a re-plan's first nodes (within the hold: its release latency) keep the previous plan's thrust magnitude
 #: within this fraction -- the vehicle flies that plan until the new one is released
 HOLD_BAND = 0.05
@@ -137,6 +142,17 @@ class EngineAwareGuidance:
 
     def solve(self, x0, q0_fixed=False, reference=None, budget_s=None, **kw):
         """The plan for ``self.engine`` (module docstring); the arguments are ``SCvxGuidance.solve``'s."""
+        r = self._plan(x0, q0_fixed, reference, budget_s, kw)
+        info = getattr(r, "engine_plan", None)
+        if reference is not None and info is not None and _usable(r):
+            pr = self.problem
+            cost = trajectory_cost(pr, r.X, r.U, r.sigma_s, r.Gamma)
+            inc = trajectory_cost(pr, np.asarray(reference[0]), np.asarray(reference[1]), float(reference[2]))
+            if cost > inc + REGRESS_TOL * abs(inc):
+                info["regress"] = f"cost {cost:.4g} against the active plan's {inc:.4g}"
+        return r
+
+    def _plan(self, x0, q0_fixed, reference, budget_s, kw):
         st, pr = self.engine, self.problem
         t0 = time.perf_counter()
         budget = math.inf if budget_s is None else float(budget_s)

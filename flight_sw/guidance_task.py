@@ -160,6 +160,10 @@ class GuidanceWorker:
         if worst_case and now_s is not None and now_s > info.release_t_s + 1e-9:
             return self._reject(info, f"late: arrived at t = {now_s:.3f} s after its release time "
                                       f"{info.release_t_s:.3f} s (latency {L:.3g} s wall)")
+        regress = (getattr(result, "engine_plan", None) or {}).get("regress")
+        if regress:                   # worse than the active plan's remainder (flight_sw.engine_plan)
+            info.status = str(getattr(result, "status", ""))
+            return self._reject(info, f"regress: {regress}")
         sched = getattr(result, "thrust_schedule", False)
         if sched is not False:        # the engine schedule the plan was solved with (flight_sw.engine_plan)
             self.store.problem.thrust_schedule = sched

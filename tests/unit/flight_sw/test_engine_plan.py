@@ -196,3 +196,28 @@ def test_the_asynchronous_worker_hands_the_engine_state_to_its_solver():
     ours.send(None)
     th.join(5.0)
     assert kind == "ok" and res.engine_plan["chosen"] == "lit throughout" and np.all(res.thrust_schedule.lit == 1)
+
+
+def test_a_replan_much_worse_than_the_active_plan_is_a_regression_the_worker_rejects():
+    """The active plan is a candidate too: a re-plan costing more than REGRESS_TOL above its remainder (the warm
+    start) is flagged, and the guidance worker rejects it (the active plan stays in force)."""
+    from flight_sw.engine_plan import REGRESS_TOL
+    from flight_sw.guidance_task import GuidanceJob, GuidanceWorker
+    from flight_sw.plan_store import PlanInfo, PlanStore
+    from flight_sw.params import load_fsw
+    inner = _RecordingSolver()                    # its plans last 58 s (minimum-time cost: the time of flight)
+    g = EngineAwareGuidance(inner)
+    x0, _ = inner.problem.initial_state()
+    g.engine = _state(lit=True, coasts=0)
+    X = np.repeat(x0[None], K, axis=0)
+    U = np.tile([300e3, 0.0, 0.0], (K, 1))
+    ok = g.solve(x0, True, reference=(X, U, 58.0 / (1.0 + 0.5 * REGRESS_TOL)))
+    assert "regress" not in ok.engine_plan
+    bad = g.solve(x0, True, reference=(X, U, 58.0 / (1.0 + 2.0 * REGRESS_TOL)))
+    assert "regress" in bad.engine_plan
+    p = load_fsw()
+    store = PlanStore(inner.problem, p.acceptance)
+    w = GuidanceWorker(g, p.guidance, 3.0, store)
+    job = GuidanceJob(PlanInfo(request_t_s=10.0), x0, True, None, None, None, 3.0, 3.0)
+    info = w.finish(job, bad, 0.1)
+    assert not info.accepted and info.reason.startswith("regress") and store.rejections["regress"] == 1
