@@ -111,6 +111,9 @@ def render_issue14(report) -> list[str]:
         out.extend(render_subproblem(report["subproblem"]))
     if report.get("loop_study"):
         out.extend(render_loop_study(report["loop_study"]))
+    if report.get("cases_study"):
+        from bench.cases_study import render as render_cases
+        out.append(render_cases(report["cases_study"]))
     emb = report.get("embersarc")
     if emb:
         if emb.get("available"):
