@@ -193,7 +193,10 @@ def _code_tree(repo: Path, fill: tuple, index: str | None = None) -> str | None:
     with tempfile.TemporaryDirectory() as tmp:
         scratch = Path(tmp) / "index"
         if index and Path(index).exists():
-            shutil.copyfile(index, scratch)
+            # copy2 keeps the index's mtime: git's racy-clean test compares each entry's mtime against it, so a
+            # fresh mtime would let a same-size edit within the index's second pass as unchanged
+            # (tests/unit/bench/test_report.py::test_code_tree_ignores_the_documents_and_follows_the_code)
+            shutil.copy2(index, scratch)
         env = {**os.environ, "GIT_INDEX_FILE": str(scratch)}
         git(*fill, env=env, repo=repo)
         git("rm", "-r", "-q", "--cached", "--ignore-unmatch", "--", *DOC_PATHS, env=env, repo=repo)
