@@ -293,7 +293,10 @@ def test_real_fsw_restart_comes_up_cold_and_flies_on_or_goes_safe(tmp_path):
     runs the initial-plan path from that state and commands the plant again (or is in SAFE with a reason)."""
     prof = tmp_path / "restart_at_3.toml"
     prof.write_text('[profile]\nname = "restart_at_3"\nseed = 1\n[profile.restart]\nprocess = "fsw"\nat_s = 3.0\n')
-    t_max = 8.0
+    # long enough to see the commands resume: the new process comes up ~2.5 s after the kill and its initial
+    # plan (the engine-aware planner of flight_sw/engine_plan.py: up to three solves) takes 3-7 s on a quiet
+    # 2-core machine, all in real time
+    t_max = 18.0
     r = _rlv(["hil", "run", "--t-max", str(t_max), "--json", "--out", str(tmp_path / "out"), "--fault-profile",
               str(prof)], timeout=400)
     assert r.returncode == 0, r.stderr[-3000:]
