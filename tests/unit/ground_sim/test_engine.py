@@ -143,8 +143,10 @@ def test_failure_probability_one_uses_the_ignition_and_restarts_the_coast():
 
 
 def test_failure_draw_is_seeded_and_has_its_probability():
+    base = load_cfg_engine()          # parsed once: the 3000 draws below differ only in seed and probability
+
     def first_attempt_fails(seed: int, p: float) -> bool:
-        sw = EngineSwitch(dataclasses.replace(load_cfg_engine(), ignition_failure_probability=p, seed=seed), 65e3)
+        sw = EngineSwitch(dataclasses.replace(base, ignition_failure_probability=p, seed=seed), 65e3)
         sw.start(lit=False)
         return sw.command(0.0, 300e3)[0] == 0.0
 
