@@ -115,6 +115,13 @@ def finite_floats(value, n: int) -> tuple | None:
     return seq if type(seq) is tuple else tuple(seq)
 
 
+def store_fields(record, names: tuple, values: tuple) -> None:
+    """Write already-checked ``values`` into the frozen ``record``'s fields ``names`` (the records' fast path:
+    one place that bypasses the frozen ``__setattr__``, the way a dataclass ``__init__`` does)."""
+    for name, value in zip(names, values):
+        object.__setattr__(record, name, value)
+
+
 def finite_float(value) -> float | None:
     """``value`` as a Python float when it already is a finite float / float64, else None (fast path of
     :func:`finite_scalar`, same result)."""
@@ -153,6 +160,7 @@ class ActuatorCommand:
     LAYOUT = (("t_s", 1, "s"), ("thrust_n", 1, "N vacuum"), ("gimbal_y_rad", 1, "rad"),
               ("gimbal_z_rad", 1, "rad"), ("fin_rad", 4, "rad"))
     SIZE = 8
+    _FAST_FIELDS = ("t_s", "thrust_n", "gimbal_y_rad", "gimbal_z_rad", "fin_rad")
 
     def __post_init__(self):
         if self._fast_checked():
@@ -170,12 +178,7 @@ class ActuatorCommand:
         fins = finite_floats(self.fin_rad, 4)
         if t is None or T is None or gy is None or gz is None or fins is None:
             return False
-        set_ = object.__setattr__
-        set_(self, "t_s", t)
-        set_(self, "thrust_n", T)
-        set_(self, "gimbal_y_rad", gy)
-        set_(self, "gimbal_z_rad", gz)
-        set_(self, "fin_rad", fins)
+        store_fields(self, self._FAST_FIELDS, (t, T, gy, gz, fins))
         return True
 
     def to_array(self, out: np.ndarray | None = None) -> np.ndarray:
@@ -211,6 +214,7 @@ class SensorData:
               ("q_BI", 4, "scalar-last, B->I"), ("omega_B_rad_s", 3, "rad/s, B"), ("valid", 1, "1.0 / 0.0"))
     SIZE = 16
     QUAT_NORM_TOL = 1e-6
+    _FAST_FIELDS = ("t_s", "m_kg", "r_I_m", "v_I_m_s", "q_BI", "omega_B_rad_s")
 
     def __post_init__(self):
         if self._fast_checked():
@@ -245,13 +249,7 @@ class SensorData:
             return False
         if abs(math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) - 1.0) > self.QUAT_NORM_TOL:
             return False
-        set_ = object.__setattr__
-        set_(self, "t_s", t)
-        set_(self, "m_kg", m)
-        set_(self, "r_I_m", r)
-        set_(self, "v_I_m_s", v)
-        set_(self, "q_BI", q)
-        set_(self, "omega_B_rad_s", w)
+        store_fields(self, self._FAST_FIELDS, (t, m, r, v, q, w))
         return True
 
     def to_array(self, out: np.ndarray | None = None) -> np.ndarray:
