@@ -16,11 +16,17 @@ software):
   burns of at least ``min_burn_s`` between them, at most ``coasts_max`` of them, the largest propellant
   saving first (:func:`choose_windows`).  (3) The explicit schedule (lit everywhere but the windows, ``T ~ 0``
   in them) and, while lit, the single burn are solved warm from the relaxed plan, and the better one by the
-  case's own cost (ties within ``COST_TIE``: the higher final mass) is the plan.  The chosen schedule stays in
-  the problem (the plan store's acceptance checks test the plan against it) and rides on the result
-  (``result.thrust_schedule``, for the asynchronous worker's parent).  The active plan is a candidate too:
-  when the best costs more than ``REGRESS_TOL`` above the active plan's remainder (its warm start), the result
-  says so (``engine_plan["regress"]``) and the worker rejects it -- the active plan stays in force.
+  case's own cost (ties within ``COST_TIE``: the higher final mass) is the plan.  When the relaxed plan is
+  already lit at the floor or above on every node, it is the single burn's plan as it is (one solve).
+* **the engine unchanged since the last search** (lit or off, and the coasts left: :func:`engine_signature`):
+  one solve, warm from the active plan, with the windows that plan flies (:meth:`active_schedule`: its
+  below-floor runs the engine can still fly); only if it does not converge, the search above.
+
+Each schedule is passed to its solve (``SCvxGuidance.solve(thrust_schedule=)``): the shared problem is never
+modified.  The chosen one rides on the result (``result.thrust_schedule``: the plan store's acceptance checks
+test the plan against it, and the asynchronous worker sends it to its parent).  The active plan is a
+candidate too: when the best costs more than ``REGRESS_TOL`` above the active plan's remainder (its warm
+start), the result says so (``engine_plan["regress"]``) and the worker rejects it -- the active plan stays.
 
 Every schedule of a warm-started re-plan also keeps the thrust magnitude of its first nodes (those within the
 hold) within ``HOLD_BAND`` of the previous plan's: the vehicle flies the previous plan until the new one is
@@ -53,6 +59,18 @@ HOLD_BAND = 0.05
 #: a candidate coast must last this factor times coast_min_s at the relaxed plan's node spacing (the solve with
 #: the explicit window moves the time of flight a little)
 COAST_LENGTH_MARGIN = 1.1
+#: a relaxed plan whose thrust is within this fraction of the floor on every node is flown lit throughout as is
+FLOOR_TOL = 1.0e-3
+#: requests answered with the active plan's windows (one solve) between two searches of the windows (3 solves):
+#: the kept windows cannot move their switching times, the search can (KEEP_MAX = inf: worse plans, measured)
+KEEP_MAX = 0
+#: the relaxed plan lit at the floor or above everywhere is the single burn's plan (no second solve)
+RELAXED_AS_SINGLE_BURN = False
+#: warm starts brought within the schedule's upper thrust bounds too (coasts, hold band), not only its floor
+PROJECT_REFERENCE = False
+#: a node of the active plan within this fraction above the floor is "at the floor" (the floor binds there; the
+#: lossless relaxation leaves |T| up to ~0.3 % under Gamma = floor): EngineAwareGuidance.active_schedule
+FLOOR_BIND_TOL = 1.0e-2
 
 
 def held_nodes(hold_s: float, sigma_s: float, K: int) -> int:
@@ -110,15 +128,20 @@ def choose_windows(T_n, floor_n, sigma_s: float, engine, k_held: int) -> list[tu
 
 
 def lifted_reference(problem, reference, schedule: ThrustSchedule):
-    """The warm start ``(X, U, sigma)`` with the thrust of its lit nodes raised to the floor along its own
-    direction (along ``+x_B`` where it is nearly zero): Eq. 18 is linearised about the reference's thrust
-    direction, which a coast's ``T ~ 0`` does not define."""
+    """The warm start ``(X, U, sigma)`` with the thrust magnitude of every node brought within the schedule's
+    bounds (:meth:`ThrustSchedule.floor_n` .. :meth:`ThrustSchedule.ceiling_n`: the floor on lit nodes, the
+    coast's ``T ~ 0``, the hold band) along its own direction (along ``+x_B`` where it is nearly zero).
+
+    Eq. 18 is linearised about the reference's thrust direction, which a coast's ``T ~ 0`` does not define; and
+    a reference outside the thrust bounds is a subproblem its trust region may not be able to leave (a small
+    warm radius: infeasible)."""
     X, U, sigma = np.array(reference[0], dtype=float), np.array(reference[1], dtype=float), float(reference[2])
     floor = schedule.floor_n(problem, X)
+    ceiling = schedule.ceiling_n(problem, X) if PROJECT_REFERENCE else np.full(len(floor), np.inf)
     n = np.linalg.norm(U, axis=1)
-    for k in np.flatnonzero((schedule.lit > 0) & (n < floor)):
-        d = U[k] / n[k] if n[k] > 1e-2 * floor[k] and U[k, 0] > 0.0 else np.array([1.0, 0.0, 0.0])
-        U[k] = floor[k] * d
+    for k in np.flatnonzero((n < floor) | (n > ceiling)):
+        d = U[k] / n[k] if n[k] > 1e-2 * max(floor[k], 1.0) and U[k, 0] > 0.0 else np.array([1.0, 0.0, 0.0])
+        U[k] = min(max(n[k], floor[k]), ceiling[k]) * d
     return X, U, sigma
 
 
@@ -130,6 +153,8 @@ class EngineAwareGuidance:
         self.engine = None            # gnc.control.engine_switch.EngineState of the next request, or None
         self.last_choice: dict = {}
         self._band = None             # (nodes, previous plan's |T|) kept by this request's schedules
+        self._explored = None         # engine_signature of the last request that searched the windows
+        self._kept = 0                # requests answered with the active plan's windows since that search
 
     @property
     def problem(self):
@@ -167,13 +192,27 @@ class EngineAwareGuidance:
                                {"rule": "lit, no relight left: the floor on every node"})
         sigma0 = float(reference[2]) if reference is not None else pr.scenario.tof_guess_s
         k0 = held_nodes(st.hold_s, sigma0, K)
+        if reference is not None and engine_signature(st) == self._explored and self._kept < KEEP_MAX:
+            kept = self._solve(self.active_schedule(reference, k0), x0, q0_fixed, reference, budget_s, kw,
+                               {"rule": "engine unchanged: the active plan's windows kept"})
+            if _usable(kept):
+                self._kept += 1
+                return kept
+        self._explored, self._kept = None, 0
         relaxed = self._held(K, k0, st.lit)
         r1 = self._solve(relaxed, x0, q0_fixed, reference, budget_s, kw, {})
         if not _usable(r1):
             return self._tag(r1, relaxed, {"rule": "relaxed plan not converged", "chosen": relaxed.describe()})
+        self._explored = engine_signature(st)
         k1 = held_nodes(st.hold_s, r1.sigma_s, K)
-        windows = choose_windows(np.linalg.norm(r1.U, axis=1) if r1.Gamma is None else r1.Gamma,
-                                 ThrustSchedule.lit_throughout(K).floor_n(pr, r1.X), r1.sigma_s, st, k1)
+        T1 = np.linalg.norm(r1.U, axis=1) if r1.Gamma is None else r1.Gamma
+        floor1 = ThrustSchedule.lit_throughout(K).floor_n(pr, r1.X)
+        windows = choose_windows(T1, floor1, r1.sigma_s, st, k1)
+        info = {"rule": "lit, coast allowed" if st.lit else "off: coast, then relight"}
+        if RELAXED_AS_SINGLE_BURN and st.lit and not windows and bool(np.all(T1 >= floor1 * (1.0 - FLOOR_TOL))):
+            # the relaxation's optimum is lit at or above the floor everywhere: it is the single burn's too
+            info["chosen"] = ThrustSchedule.lit_throughout(K).describe() + " (the relaxed plan)"
+            return self._tag(r1, ThrustSchedule.lit_throughout(K), info)
         cands = ([ThrustSchedule.burns_and_coasts(K, windows)] if windows else []) + \
                 ([ThrustSchedule.lit_throughout(K)] if st.lit else [])
         tried, best = [], None
@@ -188,12 +227,26 @@ class EngineAwareGuidance:
                           "final_mass_kg": r.final_mass_kg if _usable(r) else math.nan})
             if _usable(r) and (best is None or _better(cost, r, best[0], best[1])):
                 best = (cost, r, sch)
-        info = {"rule": "lit, coast allowed" if st.lit else "off: coast, then relight", "candidates": tried}
+        info["candidates"] = tried
         if best is None:
             info["chosen"] = relaxed.describe() + " (relaxed: no explicit candidate converged)"
             return self._tag(r1, relaxed, info)
         info["chosen"] = best[2].describe()
         return self._tag(best[1], best[2], info)
+
+    def active_schedule(self, reference, k_held: int) -> ThrustSchedule:
+        """The schedule of the warm start (the active plan, shifted): its runs of nodes at or below the floor
+        (within ``FLOOR_BIND_TOL``) that the engine can fly as coasts (:func:`choose_windows`), lit elsewhere.
+
+        A coast of the active plan is such a run; so is a run where its floor binds -- there the floor's
+        multiplier is positive, i.e. the relaxed plan would go below the floor: the windows the search of
+        :meth:`_plan` would find, without its two extra solves."""
+        pr, st = self.problem, self.engine
+        X, U, sigma = np.asarray(reference[0], float), np.asarray(reference[1], float), float(reference[2])
+        K = pr.K
+        floor = ThrustSchedule.lit_throughout(K).floor_n(pr, X) * (1.0 + FLOOR_BIND_TOL)
+        windows = choose_windows(np.linalg.norm(U, axis=1), floor, sigma, st, k_held)
+        return ThrustSchedule.burns_and_coasts(K, windows) if windows else ThrustSchedule.lit_throughout(K)
 
     # ------------------------------------------------------------------ helpers
     @staticmethod
@@ -204,27 +257,33 @@ class EngineAwareGuidance:
         return ThrustSchedule(on, off)
 
     def _solve(self, schedule, x0, q0_fixed, reference, budget_s, kw, info):
+        """One solve of the inner solver with ``schedule`` (held to the previous plan's thrust on its first
+        nodes) passed to that solve alone -- the shared problem is not modified."""
         if schedule is not None and self._band is not None:
             schedule = schedule.hold(*self._band, HOLD_BAND)
-        self.problem.thrust_schedule = schedule
         if schedule is not None and reference is not None:
             reference = lifted_reference(self.problem, reference, schedule)
-        r = self.inner.solve(x0, q0_fixed, reference=reference, budget_s=budget_s, **kw)
+        r = self.inner.solve(x0, q0_fixed, reference=reference, budget_s=budget_s, thrust_schedule=schedule, **kw)
         return self._tag(r, schedule, info) if info else r
 
     def _tag(self, result, schedule, info):
-        """The chosen schedule into the problem (acceptance) and onto the result (the asynchronous parent)."""
+        """The schedule the result was solved with onto it (``result.thrust_schedule``: the plan store's
+        acceptance checks and the asynchronous worker's parent) and the choice (``result.engine_plan``)."""
         if schedule is not None and self._band is not None:
             schedule = schedule.hold(*self._band, HOLD_BAND)
-        self.problem.thrust_schedule = schedule
         info.setdefault("chosen", "paper bounds" if schedule is None else schedule.describe())
         self.last_choice = info
         try:
             result.thrust_schedule = schedule
             result.engine_plan = info
-        except AttributeError:        # a result type without attributes (a test double): the problem has it
+        except AttributeError:        # a result type without attributes (a test double)
             pass
         return result
+
+
+def engine_signature(st) -> tuple:
+    """What of the engine's state decides the candidate schedules: lit or not, and the coasts left."""
+    return (bool(st.lit), int(st.coasts_max))
 
 
 def _usable(r) -> bool:

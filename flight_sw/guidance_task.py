@@ -164,9 +164,6 @@ class GuidanceWorker:
         if regress:                   # worse than the active plan's remainder (flight_sw.engine_plan)
             info.status = str(getattr(result, "status", ""))
             return self._reject(info, f"regress: {regress}")
-        sched = getattr(result, "thrust_schedule", False)
-        if sched is not False:        # the engine schedule the plan was solved with (flight_sw.engine_plan)
-            self.store.problem.thrust_schedule = sched
         self.last_info = self.store.offer(result, job.x_now, job.q0_fixed, info)
         return self.last_info
 

@@ -76,7 +76,9 @@ def check_plan(result, x0: np.ndarray, q0_fixed: bool, problem, acceptance) -> s
         dq = min(np.linalg.norm(X[0, I_Q:I_Q + 4] - x0[I_Q:I_Q + 4]), np.linalg.norm(X[0, I_Q:I_Q + 4] + x0[I_Q:I_Q + 4]))
         if dq > 1e-3:
             return f"start-state: |dq| = {dq:.3g}"
-    viol = constraint_violations(problem, X, U, getattr(result, "Gamma", None))
+    # against the thrust schedule the plan was solved with (flight_sw.engine_plan), else the problem's own
+    viol = constraint_violations(problem, X, U, getattr(result, "Gamma", None),
+                                 getattr(result, "thrust_schedule", "problem"))
     for key, val in viol.items():
         if np.isnan(val) or val > a.tolerance(key):
             return f"constraint: {key} violated by {val:.4g}"

@@ -386,10 +386,12 @@ def thrust_lower_bounds(X, params, t_min_hat, t_vac_min_hat, u_scale, out):
         out[k] = lo
 
 
-def thrust_floor_n(problem: "GuidanceProblem", X) -> np.ndarray:
-    """Per-node lower bound of the thrust magnitude (N) that the problem imposes on trajectory ``X``."""
-    if problem.thrust_schedule is not None:
-        return problem.thrust_schedule.floor_n(problem, X)
+def thrust_floor_n(problem: "GuidanceProblem", X, schedule="problem") -> np.ndarray:
+    """Per-node lower bound of the thrust magnitude (N) on trajectory ``X``: the ``schedule``'s (a
+    ThrustSchedule; None: Eq. 12's own; ``"problem"``: ``problem.thrust_schedule``)."""
+    schedule = problem.thrust_schedule if isinstance(schedule, str) else schedule
+    if schedule is not None:
+        return schedule.floor_n(problem, X)
     out = np.empty(X.shape[0])
     c = problem.consts
     thrust_lower_bounds(np.ascontiguousarray(X, dtype=float), problem.params, c.t_min_hat, c.t_vac_min_hat,
@@ -401,12 +403,12 @@ def thrust_floor_n(problem: "GuidanceProblem", X) -> np.ndarray:
 STC_TRIGGER_TOL = 1e-3   # Eq. 10 check: triggered where Q > Q_max (1 + tol); see constraint_violations
 
 
-def constraint_violations(problem: GuidanceProblem, X, U, Gamma=None) -> dict[str, float]:
+def constraint_violations(problem: GuidanceProblem, X, U, Gamma=None, schedule="problem") -> dict[str, float]:
     """Largest violation of each constraint over the nodes, in the constraint's own unit (<= 0 means met).
 
     Keys: mass (kg, Eq. 5), glide_slope (m, Eq. 6), tilt (rad, Eq. 7), omega (rad/s, Eq. 8), quat_norm
     (|1 - |q||, Eq. 9), aoa (rad above alpha_max where Q > Q_max, Eq. 10), gimbal (rad, Eq. 11), thrust_max
-    and thrust_min (N, Eq. 12, against :func:`thrust_floor_n`).
+    and thrust_min (N, Eq. 12, against :func:`thrust_floor_n` of ``schedule``, as there).
 
     The state-triggered constraint is checked where ``Q > Q_max (1 + STC_TRIGGER_TOL)``: its trigger is
     linearised about the previous iterate (Eq. 17), so a node converging onto ``Q = Q_max`` from below may end
@@ -415,6 +417,7 @@ def constraint_violations(problem: GuidanceProblem, X, U, Gamma=None) -> dict[st
     """
     v = problem.vehicle
     sc = problem.scenario
+    sch = problem.thrust_schedule if isinstance(schedule, str) else schedule
     r = X[:, I_R:I_R + 3]
     q = X[:, I_Q:I_Q + 4]
     Tn = np.linalg.norm(U, axis=1)
@@ -434,7 +437,6 @@ def constraint_violations(problem: GuidanceProblem, X, U, Gamma=None) -> dict[st
         "quat_norm": float(np.max(np.abs(1.0 - np.linalg.norm(q, axis=1)))),
         "aoa": float(np.max(aoa)) if np.any(trig) else -np.inf,
         "gimbal": float(np.max(gimbal - np.radians(v.engine.gimbal_max_deg))),
-        "thrust_max": float(np.max(Tn - (v.engine.thrust_max_n if problem.thrust_schedule is None
-                                         else problem.thrust_schedule.ceiling_n(problem, X)))),
-        "thrust_min": float(np.max(thrust_floor_n(problem, X) - (Gamma if Gamma is not None else Tn))),
+        "thrust_max": float(np.max(Tn - (v.engine.thrust_max_n if sch is None else sch.ceiling_n(problem, X)))),
+        "thrust_min": float(np.max(thrust_floor_n(problem, X, sch) - (Gamma if Gamma is not None else Tn))),
     }

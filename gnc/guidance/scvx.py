@@ -50,9 +50,9 @@ from gnc.guidance.trust import (TrustRegionInstance, accept_ptr, alignment, next
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
+PROBLEM_SCHEDULE = "problem"     # solve(thrust_schedule=) default: the problem's own thrust_schedule
 # hard radius of the PTR subproblem: the Eq. 19 rows stay in the layout, inactive (the quadratic term rules)
 _PTR_RADIUS = 1.0e3
-
 
 
 class SCvxGuidance:
@@ -92,6 +92,7 @@ class SCvxGuidance:
         self._h_pos = np.empty(K)
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
         self._sig_bounds = (0.0, np.inf)
+        self._schedule = None          # this solve's ThrustSchedule (solve's thrust_schedule)
         self._traj = [TrajectoryBuffer(K, problem.case.lossless), TrajectoryBuffer(K, problem.case.lossless)]
         self.cax_function = None   # aero-aware guidance (Eq. 31): callable(X) -> c_ax per node
         # solver backend: None = our assembled Clarabel problem; else callable(Subproblem, tol, time_left_s)
@@ -209,7 +210,7 @@ class SCvxGuidance:
         Xh = np.divide(X, dx, out=self._Xh)
         Uh = np.divide(U, du, out=self._Uh)
         write_dynamics(data, b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, ws.A, ws.Bm, ws.Bp, ws.S, ws.z, dx, du, ds)
-        write_thrust_bounds(pr, X, self._t_lo, b, L)     # Eq. 12 / 18 per node (engine floor, coasts)
+        write_thrust_bounds(pr, X, self._t_lo, b, L, self._schedule)   # Eq. 12 / 18 per node (floor, coasts)
         write_linearisations(data, b, Xh, Uh, L.qn_nodes, L.pQN, L.r_qn, L.pTay, L.r_tay, L.r_gam, self._t_lo)
         # boundary conditions
         init_states = L.init_states
@@ -241,7 +242,7 @@ class SCvxGuidance:
     # ------------------------------------------------------------------ main loop
     @guarded_solve      # every input validated first; never raises on input (gnc/guidance/validation.py)
     def solve(self, x0: np.ndarray, q0_fixed: bool = False, reference=None, budget_s: float | None = None,
-              xf: np.ndarray | None = None) -> GuidanceResult:
+              xf: np.ndarray | None = None, thrust_schedule=PROBLEM_SCHEDULE) -> GuidanceResult:
         """Run the loop from ``x0`` (physical, 14) to ``xf`` (default the scenario's).
 
         Parameters
@@ -249,6 +250,7 @@ class SCvxGuidance:
         x0, q0_fixed : current state, and whether its attitude and roll rate are imposed (re-plans)
         reference : ``(X (K,14), U (K,3), sigma)`` warm start (:func:`gnc.guidance.reference.warm_start`), optional
         budget_s, xf : wall-clock budget (default ``time_budget_s``) and target state, optional
+        thrust_schedule : ThrustSchedule or None (Eq. 12's bounds) of this solve only; default the problem's
 
         Returns
         -------
@@ -264,6 +266,7 @@ class SCvxGuidance:
         if problem_msg:
             return self._result("invalid-input", problem_msg, None, [], t_start, None)
         self._sig_bounds = pr.sigma_bounds(x0, xf)
+        self._schedule = pr.thrust_schedule if thrust_schedule is PROBLEM_SCHEDULE else thrust_schedule
         start = starting_reference(pr, x0, xf, q0_fixed, reference)
         if isinstance(start, str):
             return self._result("invalid-input", start, None, [], t_start, None)
@@ -419,6 +422,7 @@ class SCvxGuidance:
         x0 = np.asarray(x0, dtype=float)
         xf = pr.final_state() if xf is None else np.asarray(xf, dtype=float)
         self._sig_bounds = pr.sigma_bounds(x0, xf)
+        self._schedule = pr.thrust_schedule
         start = starting_reference(pr, x0, xf, q0_fixed, reference)
         if isinstance(start, str):
             raise ValueError(start)

@@ -176,7 +176,7 @@ def write_upper_bounds(b, r_thi, coast, t_max_hat, coast_hat, band_hi_hat, lo):
 _NO_COAST = np.zeros(0)
 
 
-def write_thrust_bounds(problem, X, lo, b, layout) -> None:
+def write_thrust_bounds(problem, X, lo, b, layout, schedule="problem") -> None:
     """Per-node thrust bounds of one subproblem about the reference ``X`` (physical): the lower bounds into
     ``lo`` (scaled, for :func:`gnc.guidance.socp.write_linearisations`), the upper bounds straight into ``b``
     (rows ``layout.r_thi``).  Without a schedule: the problem's own bounds (Eq. 12 / 18, the paper's numbers).
@@ -191,11 +191,13 @@ def write_thrust_bounds(problem, X, lo, b, layout) -> None:
         (K,) out: scaled lower bounds.
     b, layout
         The subproblem's right-hand side and its :class:`gnc.guidance.socp.Layout`.
+    schedule : ThrustSchedule, None or "problem"
+        The schedule of this subproblem (None: no schedule); ``"problem"``: ``problem.thrust_schedule``.
     """
     from gnc.guidance.problem import thrust_lower_bounds
     c, du = problem.consts, problem.scaling.u
     thrust_lower_bounds(X, problem.params, c.t_min_hat, c.t_vac_min_hat, du, lo)
-    s = problem.thrust_schedule
+    s = problem.thrust_schedule if isinstance(schedule, str) else schedule
     if s is None:
         write_upper_bounds(b, layout.r_thi, _NO_COAST, c.t_max_hat, c.t_max_hat, _NO_COAST, lo)
         return

@@ -102,9 +102,10 @@ class _RecordingSolver:
         self.seen = []
         self.converged = converged
 
-    def solve(self, x0, q0_fixed=False, reference=None, budget_s=None):
+    def solve(self, x0, q0_fixed=False, reference=None, budget_s=None, thrust_schedule="problem"):
         pr = self.problem
-        sch = pr.thrust_schedule
+        assert pr.thrust_schedule is None             # the schedule comes with the solve, the problem stays as is
+        sch = thrust_schedule
         self.seen.append(None if sch is None else (sch.lit.copy(), sch.coast.copy(), sch.band_lo.copy(),
                                                    sch.band_hi.copy()))
         X, U, sigma = cold_guess(np.asarray(x0, float), pr.final_state(), K, 58.0, pr.env.g0_m_s2,
@@ -128,7 +129,8 @@ def test_lit_with_no_relight_left_is_planned_lit_at_the_floor_on_every_node():
     lit, coast, band_lo, band_hi = inner.seen[0]
     assert np.all(lit == 1.0) and np.all(coast == 0.0)
     assert np.all(band_lo == 0.0) and np.all(np.isinf(band_hi))          # a cold plan: nothing to hold
-    assert r.thrust_schedule is inner.problem.thrust_schedule and r.engine_plan["chosen"] == "lit throughout"
+    assert np.all(r.thrust_schedule.lit == 1.0) and r.engine_plan["chosen"] == "lit throughout"
+    assert inner.problem.thrust_schedule is None
     m = IgnitionManager(EngineLimits(ignitions_max=1))
     m.start(0.0, lit=True)
     assert all(m.decide(t, 0.0, FLOOR, coast_ahead_s=30.0, allow_shutdown=True) for t in np.arange(3.0, 30.0, 0.5))
@@ -147,7 +149,7 @@ def test_a_coast_allowed_solves_relaxed_then_the_explicit_candidates_and_keeps_t
     assert np.all(single[0] == 1.0)
     # measured: same cost (ToF) -> the heavier plan, the first candidate (the double's masses fall per call)
     assert r.engine_plan["chosen"] == "coasts at nodes 8-13"
-    assert inner.problem.thrust_schedule.windows == [(8, 14)]
+    assert r.thrust_schedule.windows == [(8, 14)] and inner.problem.thrust_schedule is None
     assert [c["status"] for c in r.engine_plan["candidates"]] == ["converged", "converged"]
 
 
@@ -164,7 +166,8 @@ def test_a_replan_keeps_the_previous_plan_s_thrust_on_the_nodes_flown_before_its
     assert k == 2
     assert np.allclose(band_lo[:k], 0.95 * U[:k, 0]) and np.allclose(band_hi[:k], 1.05 * U[:k, 0])
     assert np.all(band_lo[k:] == 0.0) and np.all(np.isinf(band_hi[k:]))
-    assert inner.problem.thrust_schedule.band_hi[0] == pytest.approx(1.05 * 300e3)   # the acceptance sees it
+    r = g.solve(x0, True, reference=(np.repeat(x0[None], K, axis=0), U, 58.0))
+    assert r.thrust_schedule.band_hi[0] == pytest.approx(1.05 * 300e3)   # the acceptance sees it
 
 
 def test_no_engine_state_and_failed_relaxed_solves_keep_the_plain_plan():
@@ -221,3 +224,56 @@ def test_a_replan_much_worse_than_the_active_plan_is_a_regression_the_worker_rej
     job = GuidanceJob(PlanInfo(request_t_s=10.0), x0, True, None, None, None, 3.0, 3.0)
     info = w.finish(job, bad, 0.1)
     assert not info.accepted and info.reason.startswith("regress") and store.rejections["regress"] == 1
+
+
+def test_an_unchanged_engine_re_plans_in_one_solve_with_the_active_plan_s_windows(monkeypatch):
+    """After a search, the next request with the same engine state (lit, the same coasts left) is one solve,
+    warm from the active plan, on the windows that plan flies: its coasts and the runs where its floor binds;
+    a change of the engine's state (a coast used up, the engine off) searches again."""
+    import flight_sw.engine_plan as ep
+    monkeypatch.setattr(ep, "KEEP_MAX", 1)
+    inner = _RecordingSolver()
+    g = EngineAwareGuidance(inner)
+    x0, _ = inner.problem.initial_state()
+    g.engine = _state(lit=True, coasts=1, hold=0.0)
+    g.solve(x0, True)
+    assert len(inner.seen) == 3                                    # the search: relaxed + two candidates
+    X = np.repeat(x0[None], K, axis=0)
+    from gnc.guidance.thrust_schedule import ThrustSchedule
+    fl = ThrustSchedule.lit_throughout(K).floor_n(inner.problem, X)
+    U = np.zeros((K, 3))
+    U[:, 0] = 3.0 * fl
+    U[8:14, 0] = 0.997 * fl[8:14]                                  # at the floor (lossless gap): the floor binds
+    U[20:25, 0] = 0.0                                              # a coast of the active plan
+    r = g.solve(x0, True, reference=(X, U, 58.0))
+    assert len(inner.seen) == 4 and inner.problem.thrust_schedule is None
+    lit, coast, *_ = inner.seen[3]
+    assert r.engine_plan["rule"].startswith("engine unchanged")
+    assert r.thrust_schedule.windows == [(20, 25)]                 # one coast left: the larger saving (the coast)
+    assert np.flatnonzero(coast).tolist() == list(range(20, 25))
+    g.engine = _state(lit=True, coasts=2, hold=0.0)                # two coasts: both windows
+    g.solve(x0, True, reference=(X, U, 58.0))
+    assert len(inner.seen) == 7                                    # another engine state: searched again
+    g.solve(x0, True, reference=(X, U, 58.0))
+    assert len(inner.seen) == 8 and np.flatnonzero(inner.seen[7][1]).tolist() == [*range(8, 14), *range(20, 25)]
+    g.solve(x0, True, reference=(X, U, 58.0))                      # KEEP_MAX kept requests: the next one searches
+    assert len(inner.seen) == 11
+
+
+def test_a_relaxed_plan_lit_above_the_floor_everywhere_is_the_single_burn_in_one_solve(monkeypatch):
+    import flight_sw.engine_plan as ep
+    monkeypatch.setattr(ep, "RELAXED_AS_SINGLE_BURN", True)
+    inner = _RecordingSolver()
+
+    def lit_plan(x0, q0_fixed=False, reference=None, budget_s=None, thrust_schedule="problem"):
+        r = _RecordingSolver.solve(inner, x0, q0_fixed, reference, budget_s, thrust_schedule)
+        r.U[8:14] = r.U[7]                                          # no coast in the relaxed plan
+        r.Gamma = np.linalg.norm(r.U, axis=1)
+        return r
+    inner.solve = lit_plan
+    g = EngineAwareGuidance(inner)
+    x0, _ = inner.problem.initial_state()
+    g.engine = _state(lit=True, coasts=1)
+    r = g.solve(x0, True)
+    assert len(inner.seen) == 1 and r.engine_plan["chosen"].startswith("lit throughout")
+    assert np.all(r.thrust_schedule.lit == 1.0)

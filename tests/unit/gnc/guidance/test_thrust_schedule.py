@@ -76,6 +76,10 @@ def test_lit_nodes_get_the_floor_and_coasts_the_off_bound(problem):
         problem.thrust_schedule = None
         write_thrust_bounds(problem, X, lo, b, L)
         assert np.allclose(b[L.r_thi] * du, eng.thrust_max_n)
+        # the schedule passed to the call (SCvxGuidance.solve(thrust_schedule=)) writes the same bounds
+        lo2, b2 = np.empty(K), b.copy()
+        write_thrust_bounds(problem, X, lo2, b2, L, s)
+        assert np.allclose(lo2 * du, floor) and np.allclose(b2[L.r_thi] * du, hi)
     finally:
         problem.thrust_schedule = None
 
@@ -88,20 +92,21 @@ def test_a_scheduled_solve_coasts_where_told_and_burns_at_or_above_the_floor_els
     x0, q0f = pr.initial_state()
     pattern = None
     for sched in (ThrustSchedule.burns_and_coasts(20, [(7, 10)]), ThrustSchedule.lit_throughout(20)):
-        pr.thrust_schedule = sched
-        r = sol.solve(x0, q0f)
+        r = sol.solve(x0, q0f, thrust_schedule=sched)      # this solve's schedule; the problem is not modified
+        assert pr.thrust_schedule is None
         inst = sol._instances[q0f]
         pattern = pattern if pattern is not None else (inst.layout.indptr.copy(), inst.layout.indices.copy())
         assert np.array_equal(inst.layout.indptr, pattern[0]) and np.array_equal(inst.layout.indices, pattern[1])
         assert r.converged, r.message
         T = np.linalg.norm(r.U, axis=1)
-        floor = thrust_floor_n(pr, r.X)
+        floor = thrust_floor_n(pr, r.X, sched)
         lit = sched.lit > 0
         assert np.all(r.Gamma[lit] >= floor[lit] - 200.0)     # the floor at the last reference altitude
         assert np.all(T[~lit] <= COAST_THRUST_FRACTION * pr.vehicle.engine.thrust_max_n + 1.0)
-        v = constraint_violations(pr, r.X, r.U, r.Gamma)
+        v = constraint_violations(pr, r.X, r.U, r.Gamma, sched)
         assert v["thrust_min"] <= 200.0 and v["thrust_max"] <= 1.0
-    pr.thrust_schedule = None
+        if not lit.all():       # the coast's T ~ 0 measured against the problem's own bounds: below no floor
+            assert constraint_violations(pr, r.X, r.U, r.Gamma)["thrust_max"] <= 1.0
 
 
 def test_a_hold_band_keeps_the_first_nodes_magnitude_and_never_crosses_the_floor():
