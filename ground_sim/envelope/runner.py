@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["EnvelopeInputs", "solve_point", "fly_point", "SOLVE_FUNCTION", "FLY_FUNCTION", "reintegration_defects",
-           "count_ignitions", "safe_landing_metrics"]
+           "count_ignitions", "safe_landing_metrics", "handover_metrics", "failure_reason"]
 
 SOLVE_FUNCTION = "ground_sim.envelope.runner:solve_point"
 FLY_FUNCTION = "ground_sim.envelope.runner:fly_point"
@@ -186,18 +186,57 @@ def fly_point(inputs: EnvelopeInputs) -> dict:
     if ign is None:
         ign = count_ignitions(res.fsw.telemetry.column("thrust_cmd_vac_n"))
     safe = safe_landing_metrics(res, inputs.landing)
+    safe.update(handover_metrics(res))
     soft = safe["safe_soft_at_site"]
     # issue 13's exception to "landed": soft at the point the LCvx landing-error plan predicted, the pad proven
     # out of reach by it; a soft landing at the terminal phase's own off-pad site is recorded apart
     status = "landed" if landed else (
         "safe-landing" if soft and safe["safe_by"] == "lcvx" and safe["safe_reachable"] is False else
         "off-pad-landing" if soft else ("safe" if s["final_mode"] == "safe" else s["ended_by"]))
-    return {"status": status, "converged": landed, "landed": landed, "ended_by": s["ended_by"],
+    out = {"status": status, "converged": landed, "landed": landed, "ended_by": s["ended_by"],
             "final_mode": s["final_mode"], "safe_reason": s["safe_reason"], "final_mass_kg": s["final_mass_kg"],
             "lateral_error_m": lat, "final_speed_m_s": spd, "tilt_at_touchdown_deg": s["tilt_at_touchdown_deg"],
             "ignitions": int(ign), "guidance_updates": s["guidance_updates"],
             "guidance_rejected": s["guidance_rejected"], "lcvx_plans": s.get("lcvx_plans"),
             "touchdown_time_s": s["touchdown_time_s"], "sim_wall_s": s["wall_time_s"], **safe}
+    out["failure_reason"] = failure_reason(out, inputs.landing)
+    return out
+
+
+def handover_metrics(res) -> dict:
+    """The state the powered descent handed over in (issue 13: the terminal phase is to take over only from a
+    state it can land from): time, mode entered (``terminal`` or ``safe``), altitude, vertical speed,
+    horizontal distance from the pad and horizontal speed, from the truth record nearest the first transition
+    out of the powered descent (all None when there was none)."""
+    out = {"handover_t_s": None, "handover_to": None, "handover_altitude_m": None,
+           "handover_vertical_speed_m_s": None, "handover_lateral_m": None, "handover_lateral_speed_m_s": None}
+    tr = next((t for t in res.summary["transitions"] if t["from"] == "powered_descent"), None)
+    if tr is None or not len(res.truth):
+        return out
+    cols = list(res.truth_columns)
+    row = res.truth[int(np.argmin(np.abs(res.truth[:, cols.index("t_s")] - tr["t_s"])))]
+    c = {k: row[cols.index(k)] for k in ("r_x_m", "r_y_m", "r_z_m", "v_x_m_s", "v_y_m_s", "v_z_m_s")}
+    out.update({"handover_t_s": float(tr["t_s"]), "handover_to": tr["to"], "handover_altitude_m": float(c["r_x_m"]),
+                "handover_vertical_speed_m_s": float(c["v_x_m_s"]),
+                "handover_lateral_m": float(math.hypot(c["r_y_m"], c["r_z_m"])),
+                "handover_lateral_speed_m_s": float(math.hypot(c["v_y_m_s"], c["v_z_m_s"]))})
+    return out
+
+
+def failure_reason(row: dict, landing: tuple) -> str:
+    """Why a closed-loop point is not ``landed`` (empty when it is), one short phrase from its metrics: the
+    plant's ending when it was not a touchdown, else what missed (soft at the predicted point, off-pad soft,
+    hard, off target) with the numbers and, for safe mode, its reason."""
+    if row.get("landed"):
+        return ""
+    ended = row.get("ended_by")
+    safe = f"; safe: {row['safe_reason']}" if row.get("safe_reason") else ""
+    if ended != "touchdown":
+        return f"ended by {ended}{safe}"
+    lat, spd = row.get("lateral_error_m"), row.get("final_speed_m_s")
+    what = ("soft at the predicted point" if row.get("safe_soft_at_site") else
+            "hard touchdown" if spd is not None and spd > landing[1] else "off target")
+    return f"{what} ({lat:.0f} m, {spd:.1f} m/s){safe}"
 
 
 def safe_landing_metrics(res, landing: tuple, tilt_max_deg: float = 5.0) -> dict:
