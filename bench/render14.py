@@ -22,6 +22,7 @@ def _per_ip(report) -> list[str]:
 def render_subproblem(sub: dict) -> list[str]:
     out = []
     k, ldl, br, br0 = sub["kkt"], sub["ldl"], sub["breakdown"], sub["breakdown_no_ir"]
+    bt = sub.get("breakdown_ir_1e10")
     out.append(render_table(
         ["KKT of one subproblem", "n", "m", "nnz(A)", "cones", "SOC", "SOC > 4 (expanded)", "largest SOC",
          "KKT dim", "KKT nnz (upper)", "nnz(L)"],
@@ -33,6 +34,9 @@ def render_subproblem(sub: dict) -> list[str]:
     rows = [["Clarabel, gnc settings", fmt_time(br["cpu_per_ip"]), fmt_time(br["wall"]), fmt_time(br["ip"]),
              fmt_time(br["kkt_update"]), fmt_time(br["kkt_solve"]), f"{br['iterations']:.0f}",
              fmt_ratio(br["ip_over_ldl"])],
+            *([["Clarabel, IR stop 1e-10 / 1e-11", fmt_time(bt["cpu_per_ip"]), fmt_time(bt["wall"]),
+                 fmt_time(bt["ip"]), fmt_time(bt["kkt_update"]), fmt_time(bt["kkt_solve"]),
+                 f"{bt['iterations']:.0f}", fmt_ratio(bt["ip_over_ldl"])]] if bt else []),
             ["Clarabel, iterative refinement off", fmt_time(br0["cpu_per_ip"]), fmt_time(br0["wall"]),
              fmt_time(br0["ip"]), fmt_time(br0["kkt_update"]), fmt_time(br0["kkt_solve"]),
              f"{br0['iterations']:.0f}", fmt_ratio(br0["ip_over_ldl"])],
@@ -57,9 +61,11 @@ def render_subproblem(sub: dict) -> list[str]:
     for r in sub["reformulations"]:
         rows.append([r["name"], fmt_time(r["wall_s"]), r["ip_iterations"], fmt_time(r["per_ip_iteration_s"]),
                      f"{r['kkt']['n']}/{r['kkt']['m']}", r["kkt"]["kkt_dim"], r["kkt"]["kkt_nnz_upper"],
-                     fmt_time(r["ldl"]["total_s"]), fmt_num(r["obj_rel_diff_max"], ".1e"), r["note"]])
-    out.append(render_table(["reformulation", "CPU", "IP it", "per IP it", "n/m", "KKT dim", "KKT nnz", "LDL",
-                             "obj diff", "what"], rows,
+                     r["ldl"]["nnz_L"], fmt_time(r["ldl"]["cpu_s"]),
+                     fmt_ratio(ratio(r["per_ip_iteration_s"], r["ldl"]["cpu_s"])),
+                     fmt_num(r["obj_rel_diff_max"], ".1e"), r["note"]])
+    out.append(render_table(["reformulation", "CPU", "IP it", "per IP it", "n/m", "KKT dim", "KKT nnz", "nnz(L)",
+                             "LDL CPU", "x LDL", "obj diff", "what"], rows,
                             "\n10. Reformulations of the same subproblems (prototypes in bench/subproblem.py), "
                             "Clarabel with gnc's settings; obj diff = relative to ours"))
     return out

@@ -19,6 +19,8 @@ from bench.stats import summarize
 
 LOOP_VARIANTS = (
     ("gnc settings", {}, {}),
+    ("IR stop 1e-10 / 1e-11", dict(iterative_refinement_enable=True, iterative_refinement_reltol=1e-10,
+                                   iterative_refinement_abstol=1e-11), {}),
     ("iterative refinement off", dict(iterative_refinement_enable=False), {}),
     ("IR at most 2 steps", dict(iterative_refinement_enable=True, iterative_refinement_max_iter=2), {}),
     ("IR at most 1 step, reltol 1e-10", dict(iterative_refinement_enable=True, iterative_refinement_max_iter=1,
@@ -36,8 +38,8 @@ LOOP_VARIANTS = (
     ("static regularisation 1e-11", dict(static_regularization_constant=1e-11), {}),
     ("direct_solve_method faer, 1 thread", dict(direct_solve_method="faer", max_threads=1), {}),
 )
-QUICK_VARIANTS = ("gnc settings", "iterative refinement off", "IR at most 2 steps",
-                  "tight everywhere (coarse tol = fine tol)")
+QUICK_VARIANTS = ("gnc settings", "IR stop 1e-10 / 1e-11", "iterative refinement off",
+                  "IR at most 2 steps", "tight everywhere (coarse tol = fine tol)", "coarse tol 1e-3")
 
 
 def _guidance(case: str, K, clarabel_kw: dict, settings_kw):

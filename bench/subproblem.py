@@ -251,6 +251,7 @@ def capture_subproblems(case: str = "SCVxTime1", K: int | None = None, reference
 # ============================================================================================ settings study
 SETTINGS_VARIANTS = (
     ("ours (IR on, static+dynamic reg, equilibration, qdldl)", {}),
+    ("IR stop 1e-10 / 1e-11", dict(iterative_refinement_reltol=1e-10, iterative_refinement_abstol=1e-11)),
     ("iterative refinement off", dict(iterative_refinement_enable=False)),
     ("IR reltol 1e-8 / abstol 1e-9", dict(iterative_refinement_enable=True, iterative_refinement_reltol=1e-8,
                                           iterative_refinement_abstol=1e-9)),
@@ -623,6 +624,8 @@ def study(case: str = "SCVxTime1", K: int | None = None, quick: bool = True, pro
     tol0 = problems[0][0]
     br = timed_breakdown(P0, base_settings(tol0))
     br_ir = timed_breakdown(P0, base_settings(tol0, iterative_refinement_enable=False))
+    br_loose = timed_breakdown(P0, base_settings(tol0, iterative_refinement_reltol=1e-10,
+                                                 iterative_refinement_abstol=1e-11))
     say(f"subproblem study {case}: settings")
     variants = SETTINGS_VARIANTS if not quick else [v for v in SETTINGS_VARIANTS if v[0] in QUICK_SETTINGS]
     sett = settings_study(problems, reps=1 if quick else 3, variants=variants)
@@ -630,10 +633,11 @@ def study(case: str = "SCVxTime1", K: int | None = None, quick: bool = True, pro
     ref = reformulation_study(problems, layout, reps=1 if quick else 3, snaps=snaps)
     return dict(case=case, K=pr.K, loop_iterations=res.iterations, subproblems=len(problems),
                 tolerances=[t for t, _ in problems], kkt=size, ldl=ldl, breakdown=br, breakdown_no_ir=br_ir,
+                breakdown_ir_1e10=br_loose,
                 settings=sett, reformulations=ref)
 
 
-QUICK_SETTINGS = ("ours (IR on, static+dynamic reg, equilibration, qdldl)",
+QUICK_SETTINGS = ("ours (IR on, static+dynamic reg, equilibration, qdldl)", "IR stop 1e-10 / 1e-11",
                   "iterative refinement off",
                   "IR at most 2 steps", "static regularisation off", "equilibration off",
                   "direct_solve_method faer, 1 thread")

@@ -28,7 +28,14 @@ def refinement_tolerances(tol: float, algorithm: str = "ptr") -> tuple[float, fl
     under PTR's quadratic term (paper form: 1.77 -> 1.38 ms) with the same iterations, objectives and cone
     residuals; a 1e-9 solve still reaches Solved (tests/integration/test_socp_parity.py).  The paper loop
     keeps Clarabel's values: it reproduces Table 1 as before, and its set-2 paths move with any perturbation of
-    a subproblem (:func:`refinement_enabled`)."""
+    a subproblem (:func:`refinement_enabled`).
+
+    Measured and not adopted for the paper loop either: a 1e-10 / 1e-11 stop at its coarse solves (1e-12 at the
+    final one).  Per subproblem (the 8 of a SCVxTime1 cold solve) 0.79x the CPU, the same interior-point
+    iterations, x within 1e-6 (scaled) of the 1e-13 solve's; over the 16 cases of Table 1 0.87x cold / 0.93x
+    warm CPU, 16/16 converged, the set-2 plans moved by up to 120 / 394 kg (rounding alone: 100 / 250 kg,
+    bench/cases_study.py).  The nominal closed loop then holds the engine at its floor for 3.3 s (limit 2 s,
+    tests/integration/test_closed_loop.py::test_the_engine_flies_the_plans)."""
     if algorithm != "ptr":
         return 1e-13, 1e-12
     rel = min(max(1e-4 * tol, 1e-13), 1e-8)
@@ -143,8 +150,13 @@ class SolverInstance:
             self.solver = clarabel.DefaultSolver(self.P, self.c, self.A, self.b, self.cones, self.settings)
             self.setups += 1
         elif self.quadratic and self._p_dirty:
-            self.solver.update(P=self.P.data, q=self.c, A=self.data, b=self.b, settings=self.settings)
+            self.solver.update(P=memoryview(self.P.data), q=memoryview(self.c), A=memoryview(self.data),
+                               b=memoryview(self.b), settings=self.settings)
         else:
-            self.solver.update(q=self.c, A=self.data, b=self.b, settings=self.settings)
+            # the value arrays go over as buffers: Clarabel's bindings read a numpy array element by element
+            # (1.56 -> 0.55 ms CPU per update of the 10.7k entries of A, SCVxTime1 K=30; the same solution to
+            # the bit, tests/unit/gnc/guidance/test_backend.py)
+            self.solver.update(q=memoryview(self.c), A=memoryview(self.data), b=memoryview(self.b),
+                               settings=self.settings)
         self._p_dirty = False
         return self.solver.solve()

@@ -1,6 +1,7 @@
-"""gnc.guidance.backend, the measured option of refinement_enabled: the paper loop's subproblems solved
-without iterative refinement are still solved to the interior-point tolerance: Solved, feasible to it, and the objective of the refined solve up to what the
-feasibility tolerance is worth under the virtual-control penalty (a defect residual r costs w_nu r)."""
+"""gnc.guidance.backend: the buffer update of a re-used solver, and the measured option of refinement_enabled:
+the paper loop's subproblems solved without iterative refinement are still solved to the interior-point
+tolerance: Solved, feasible to it, and the objective of the refined solve up to what the feasibility tolerance
+is worth under the virtual-control penalty (a defect residual r costs w_nu r)."""
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -55,3 +56,21 @@ def test_unrefined_paper_subproblem_matches_the_refined_one(case):
         w_nu = float(snap.c[snap.layout.is_nu])
         assert abs(obj_plain - refined.obj_val) <= 10 * tol * max(1.0, abs(refined.obj_val)) + 2 * w_nu * max(
             v_plain, v_ref)
+
+
+def test_buffer_update_hands_clarabel_the_same_numbers():
+    """SolverInstance.solve passes A.data, b, c as buffers (memoryview): after a corrupting update the re-used
+    solver gets exactly the assembled numbers back -- the same solution to the bit as the numpy-array update."""
+    pr = GuidanceProblem.from_files("SCVxTime1", nodes=10)
+    g = SCvxGuidance(pr)
+    x0, q0 = pr.initial_state()
+    snap = g.first_subproblem(x0, q0)
+    inst = snap.instance
+    inst.solve(60.0, 1e-6)                                      # set up; the next solves are updates
+    inst.solver.update(A=inst.data * 1.01, b=inst.b * 0.5)
+    via_buffers = inst.solve(60.0, 1e-6)
+    inst.solver.update(A=inst.data * 1.01, b=inst.b * 0.5)
+    inst.solver.update(q=inst.c, A=inst.data, b=inst.b, settings=inst.settings)
+    via_arrays = inst.solver.solve()
+    assert inst.setups == 1 and str(via_buffers.status) == "Solved"
+    assert np.array_equal(np.array(via_buffers.x), np.array(via_arrays.x))
