@@ -191,6 +191,7 @@ class Weights:
 
 
 ALGORITHMS = ("ptr", "paper")
+STARTS = ("guess", "lcvx")      # Guidance.start: the cold start of the SCP loop
 
 
 @dataclass(frozen=True)
@@ -224,6 +225,10 @@ class Guidance:
     # SCP algorithm (gnc.guidance.scvx, .trust): "ptr" (quadratic trust region, Reynolds, Malyuta et al. 2022)
     # or "paper" (Eqs. 19-21, the ratio-tested hard radius; the shipped default, see guidance.toml)
     algorithm: str = "paper"
+    # cold start of the loop (gnc.guidance.start.starting_reference): "guess" (the straight-line
+    # gnc.guidance.reference.cold_guess) or "lcvx" (the 3-DoF LCvx plan laid out in 6-DoF,
+    # gnc.guidance.lcvx_guess.initial_guess_6dof; the guess when the LCvx finds no plan)
+    start: str = "guess"
     # PTR: weight of w sum_k |dx_k|^2 + |du_k|^2 + |d sigma|^2 (scaled) at a cold / warm start, then adapted by
     # ptr_weight_factor (gnc.guidance.trust.next_weight) within [ptr_weight_min, ptr_weight_max]
     ptr_weight: float = 1.0
@@ -273,6 +278,7 @@ class Guidance:
         require(0 < self.sigma_min_s < self.sigma_max_s, "sigma bounds: need 0 < sigma_min_s < sigma_max_s")
         require(self.algorithm in ALGORITHMS,
                  f"algorithm: unknown SCP algorithm {self.algorithm!r} (expected one of {', '.join(ALGORITHMS)})")
+        require(self.start in STARTS, f"start: unknown cold start {self.start!r} (expected one of {', '.join(STARTS)})")
         require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
                  and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
                  "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")

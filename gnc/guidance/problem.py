@@ -107,7 +107,10 @@ class GuidanceProblem:
     def structure(self, q0_fixed: bool) -> Structure:
         return Structure(K=self.K, lossless=self.case.lossless, cost=self.case.cost, q0_fixed=q0_fixed,
                          slew=self.vehicle.engine.thrust_slew_max_n_s > 0, stc=self.settings.stc_enable,
-                         final_axial=self.scenario.final_thrust_axial)
+                         final_axial=self.scenario.final_thrust_axial,
+                         # PTR's trust region is its quadratic cost: the Eq. 19-20 rows could never bind
+                         # (tests/unit/gnc/test_socp.py); the paper loop keeps them
+                         trust_rows=self.settings.algorithm != "ptr")
 
     @property
     def weights(self) -> config.Weights:

@@ -111,7 +111,7 @@ class SCvxGuidance:
         pr = self.problem
         x0, q0_fixed = pr.initial_state()
         xf = pr.final_state()
-        X, U, sigma, Gamma = starting_reference(pr, x0, xf, q0_fixed, None)
+        X, U, sigma, Gamma = starting_reference(pr, x0, xf, q0_fixed, None, start="guess")
         discretize(self._ws[1], X, U, sigma, self.cax, pr.params, 1)
         self._stc(X, self._stc_h_cand, candidate=True)
         self._assemble(self.instance(q0_fixed), self._ws[1], X, U, sigma, Gamma, x0, xf, 1.0)
@@ -308,9 +308,12 @@ class SCvxGuidance:
                 J_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)[0]
             t_asm = time.perf_counter() - t0
             t0 = time.perf_counter()
-            # far from convergence a loose subproblem is enough; the last iterations are solved tightly
+            # far from convergence a loose subproblem is enough; the last iterations are solved tightly.  A PTR
+            # warm start is near convergence from its first subproblem: solved tightly (a 1e-4 gap there allows
+            # steps of ~1e-2 under a unit weight and the restart walks; test_guidance_ptr.py warm restart)
             far = bool(history) and history[-1].step > s.coarse_step_factor * s.tol_step
-            tol = s.solver_tol_coarse if far or not history else s.solver_tol
+            first_coarse = not history and not (ptr and reference is not None)
+            tol = s.solver_tol_coarse if far or first_coarse else s.solver_tol
             if self.subsolver is None:
                 sub = clarabel_subsolution(L, inst.solve(left, tol))
             else:

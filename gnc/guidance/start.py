@@ -1,8 +1,9 @@
 """What the SCP loop checks and prepares before it iterates, and what it measures on the plan it returns.
 
 * :func:`check_inputs` -- the state, target and budget of a solve (``invalid-input`` reasons).
-* :func:`starting_reference` -- the reference the loop starts from: the cold guess
-  (:func:`gnc.guidance.reference.cold_guess`) or a given warm start, pinned to the current state.
+* :func:`starting_reference` -- the reference the loop starts from: a cold start (:func:`cold_reference`: the
+  straight-line :func:`gnc.guidance.reference.cold_guess` or the LCvx plan, ``Guidance.start``) or a given warm
+  start, pinned to the current state.
 * :func:`model_penalties` -- the virtual-control norm and the STC buffer of a sub-solution, from the rows of
   the linear model itself.
 * :func:`reintegration_defects` -- the worst re-integrated defect of a plan (relative and per quantity).
@@ -37,7 +38,22 @@ def check_inputs(problem, x0: np.ndarray, xf: np.ndarray, budget: float) -> str:
     return ""
 
 
-def starting_reference(problem, x0, xf, q0_fixed: bool, reference):
+def cold_reference(problem, x0, xf, q0_fixed: bool, start: str | None = None):
+    """``(X, U, sigma)`` of a cold start: the LCvx plan (``start == "lcvx"``, the settings' ``start`` by
+    default) when it exists and aims at ``xf``, else the straight-line guess (engine first in an atmosphere,
+    along the needed thrust in vacuum)."""
+    pr = problem
+    start = pr.settings.start if start is None else start
+    if start == "lcvx" and np.array_equal(xf, pr.final_state()):
+        from gnc.guidance.lcvx_guess import initial_guess_6dof
+        X, U, sigma = initial_guess_6dof(pr, x0, q0_fixed)
+        if X is not None:
+            return X, U, sigma
+    return cold_guess(x0, xf, pr.K, pr.scenario.tof_guess_s, pr.env.g0_m_s2, pr.vehicle.mass.dry_mass_kg,
+                      q0_fixed, pr.vehicle.engine.thrust_max_n, pr.env.atmosphere != "none")
+
+
+def starting_reference(problem, x0, xf, q0_fixed: bool, reference, start: str | None = None):
     """``(X, U, sigma, Gamma)`` to start from, or the reason the given reference is unusable.
 
     Parameters
@@ -47,8 +63,9 @@ def starting_reference(problem, x0, xf, q0_fixed: bool, reference):
     q0_fixed : bool
         Pin the attitude of the first node to ``x0``'s too.
     reference : tuple or None
-        ``(X, U, sigma)`` warm start; None: the cold guess (engine first in an atmosphere, along the needed
-        thrust in vacuum).
+        ``(X, U, sigma)`` warm start; None: a cold start (:func:`cold_reference`).
+    start : str, optional
+        The cold start, ``"guess"`` or ``"lcvx"`` (default: the settings' ``start``).
 
     Returns
     -------
@@ -57,8 +74,7 @@ def starting_reference(problem, x0, xf, q0_fixed: bool, reference):
     pr = problem
     K = pr.K
     if reference is None:
-        X, U, sigma = cold_guess(x0, xf, K, pr.scenario.tof_guess_s, pr.env.g0_m_s2, pr.vehicle.mass.dry_mass_kg,
-                                 q0_fixed, pr.vehicle.engine.thrust_max_n, pr.env.atmosphere != "none")
+        X, U, sigma = cold_reference(pr, x0, xf, q0_fixed, start)
     else:
         X, U, sigma = (np.array(reference[0], dtype=float), np.array(reference[1], dtype=float),
                        float(reference[2]))

@@ -37,18 +37,37 @@ def trust_metric(s, K: int) -> np.ndarray:
     return np.concatenate([xs.ravel(), us.ravel(), [s.ptr_trust_translation]])
 
 
+def block_view(c: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The entries ``c[idx]`` of a contiguous block of columns (``gnc.guidance.socp.build_layout`` allocates
+    ``iX``, ``iU``, ``iG`` in one run each) as a writable view of ``idx``'s shape, so the loop writes the cost
+    without fancy indexing (which copies)."""
+    flat = np.asarray(idx).ravel()
+    if flat.size == 0:
+        return c[0:0].reshape(np.shape(idx))
+    start = int(flat[0])
+    if not np.array_equal(flat, start + np.arange(flat.size)):
+        raise ValueError("block_view: the columns are not one contiguous run")
+    return c[start:start + flat.size].reshape(np.shape(idx))
+
+
 class TrustRegionInstance(SolverInstance):
     """A :class:`gnc.guidance.backend.SolverInstance` whose quadratic trust region carries the per-column
-    factors of :func:`trust_metric` (``P = 2 w diag(metric)``)."""
+    factors of :func:`trust_metric` (``P = 2 w diag(metric)``), with views of its cost vector on the X, U and
+    Gamma columns and the work buffers of :func:`write_cost` (the iteration allocates nothing:
+    ``tests/unit/gnc/guidance/test_trust.py``)."""
 
     def __init__(self, problem, q0_fixed: bool):
         super().__init__(problem, q0_fixed)
         L = self.layout
-        self.metric = trust_metric(problem.settings, L.st.K)
-        self.metric_x = self.metric[:L.st.K * NX].reshape(L.st.K, NX)
-        self.metric_u = self.metric[L.st.K * NX:-1].reshape(L.st.K, NU)
+        K = L.st.K
+        self.metric = trust_metric(problem.settings, K)
+        self.metric_x = self.metric[:K * NX].reshape(K, NX)
+        self.metric_u = self.metric[K * NX:-1].reshape(K, NU)
         if self.quadratic:       # P's diagonal is stored in column order, which is trust_columns' order
             assert np.array_equal(self.P.indices, trust_columns(L))
+        self.c_x, self.c_u, self.c_g = block_view(self.c, L.iX), block_view(self.c, L.iU), block_view(self.c, L.iG)
+        self.work_x, self.work_u = np.empty((K, NX)), np.empty((K, NU))
+        self.work_n = np.empty(K)
 
     def set_ptr_weight(self, w: float) -> None:
         """Weight ``w`` of the quadratic trust-region term: ``P = 2 w diag(metric)``."""
@@ -157,12 +176,14 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
         c[L.ibeta] = stc_weight(pr)
     if ptr:
         inst.set_ptr_weight(radius)
-        c[L.iX] -= 2.0 * radius * inst.metric_x * Xh
-        c[L.iU] -= 2.0 * radius * inst.metric_u * Uh
-        c[L.isig] -= 2.0 * radius * sigma / ds
+        two_w = 2.0 * radius
+        inst.c_x -= np.multiply(np.multiply(inst.metric_x, two_w, out=inst.work_x), Xh, out=inst.work_x)
+        inst.c_u -= np.multiply(np.multiply(inst.metric_u, two_w, out=inst.work_u), Uh, out=inst.work_u)
+        c[L.isig] -= two_w * sigma / ds
         if L.iG.size and pr.settings.lossless_gap_weight:     # scaled with w: Clarabel's gap is relative
-            write_gap_penalty(c, L, U, pr.settings.lossless_gap_weight * max(1.0, radius / pr.settings.ptr_weight),
-                              GAP_DIRECTION_SMOOTHING * pr.vehicle.engine.thrust_max_n)
+            write_gap_penalty(inst.c_g, inst.c_u, U,
+                              pr.settings.lossless_gap_weight * max(1.0, radius / pr.settings.ptr_weight),
+                              GAP_DIRECTION_SMOOTHING * pr.vehicle.engine.thrust_max_n, inst.work_n, inst.work_u)
     else:
         c[L.is_D] = w.w_delta
         c[L.idsig] = w.w_delta_sigma
@@ -174,7 +195,8 @@ def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
 GAP_DIRECTION_SMOOTHING = 1e-2
 
 
-def write_gap_penalty(c: np.ndarray, L, U: np.ndarray, weight: float, eps: float = 0.0) -> None:
+def write_gap_penalty(c_g: np.ndarray, c_u: np.ndarray, U: np.ndarray, weight: float, eps: float,
+                      n: np.ndarray, d: np.ndarray) -> None:
     """PTR, lossless cases: add the exact penalty of the Eq. 27 relaxation gap to the cost vector ``c``.
 
     ``weight * sum_k (Gamma_k - d_k . T_k)`` (scaled), ``d_k = T_bar_k / sqrt(|T_bar_k|^2 + eps^2)`` the gradient
@@ -190,13 +212,21 @@ def write_gap_penalty(c: np.ndarray, L, U: np.ndarray, weight: float, eps: float
 
     Parameters
     ----------
-    c : the cost vector of the subproblem (written in place).
-    L : its layout (``iG``, ``iU``).
+    c_g, c_u : (K,) and (K, 3) views of the subproblem's cost vector on the Gamma and thrust columns (written
+        in place; :class:`TrustRegionInstance` holds them).
     U : (K, 3) physical reference thrust ``T_bar``.
     weight : the penalty weight per node (``lossless_gap_weight``).
-    eps : thrust (N) under which the direction fades (``GAP_DIRECTION_SMOOTHING * T_max``).
+    eps : thrust (N) under which the direction fades (``GAP_DIRECTION_SMOOTHING * T_max``; 0: none, a zero
+        reference thrust then gets no direction term).
+    n, d : (K,) and (K, 3) work buffers (overwritten).
     """
-    c[L.iG] += weight
-    n = np.sqrt(np.einsum("ij,ij->i", U, U) + eps * eps)
-    lit = n > 0.0
-    c[L.iU[lit]] -= (weight / n[lit])[:, None] * U[lit]
+    c_g += weight
+    # column by column: einsum and the (K, 1) x (K, 3) broadcast allocate a copy of U (test_trust.py)
+    np.add.reduce(np.multiply(U, U, out=d), axis=1, out=n)
+    n += eps * eps
+    np.sqrt(n, out=n)
+    np.maximum(n, 1e-300, out=n)          # a zero row of U stays zero: no direction where there is no thrust
+    np.divide(weight, n, out=n)
+    for j in range(U.shape[1]):
+        np.multiply(U[:, j], n, out=d[:, j])
+    c_u -= d

@@ -91,8 +91,10 @@ def test_a_plan_that_is_not_feasible_to_tolerance_is_never_converged():
 def test_warm_restart_from_the_converged_plan_does_not_move(min_time):
     pr, r = min_time
     x0, q0_fixed = pr.initial_state()
+    assert not pr.structure(q0_fixed).trust_rows          # PTR: no Eq. 19-20 rows (its trust region is the cost)
     again = SCvxGuidance(pr).solve(x0, q0_fixed, reference=(r.X, r.U, r.sigma_s))
-    assert again.converged and again.iterations <= 5
+    # its first subproblem is solved tightly (a coarse 1e-4 one walked on for 8 iterations without the rows)
+    assert again.converged and again.iterations <= 2
     assert abs(again.tof_s - r.tof_s) < 1e-3 * r.tof_s
 
 

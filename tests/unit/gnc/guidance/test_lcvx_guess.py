@@ -72,3 +72,35 @@ def test_no_plan_gives_none_and_the_reason():
     x0[I_M] = np.nan
     X, U, sigma, sol = lcvx_reference(gp, x0, q0_fixed=False)
     assert X is None and sol.status == "invalid-input"
+
+
+def test_lcvx_cold_start_setting_starts_the_loop_from_the_lcvx_plan():
+    """``Guidance.start = "lcvx"``: the loop's first reference is the LCvx plan (pinned to x0); "guess" keeps
+    the straight line; an unknown start is refused naming the field; another target falls back to the guess."""
+    import dataclasses
+
+    from gnc.config import ConfigError
+    from gnc.guidance.problem import GuidanceProblem
+    from gnc.guidance.reference import cold_guess
+    from gnc.guidance.start import cold_reference
+    gp = guidance_problem(20)
+    lc = GuidanceProblem(gp.vehicle, gp.env, gp.scenario, dataclasses.replace(gp.settings, start="lcvx"),
+                         gp.case, gp.K)
+    x0, q0_fixed = lc.initial_state()
+    xf = lc.final_state()
+    X, U, sigma = cold_reference(lc, x0, xf, q0_fixed)
+    Xl, Ul, sl = initial_guess_6dof(lc, x0, q0_fixed)
+    np.testing.assert_array_equal(X, Xl)
+    assert sigma == sl != lc.scenario.tof_guess_s
+    Xg = cold_reference(gp, x0, xf, q0_fixed)[0]
+    Xc = cold_guess(x0, xf, gp.K, gp.scenario.tof_guess_s, gp.env.g0_m_s2, gp.vehicle.mass.dry_mass_kg, q0_fixed,
+                    gp.vehicle.engine.thrust_max_n, True)[0]
+    np.testing.assert_array_equal(Xg, Xc)
+    xf2 = xf.copy()
+    xf2[I_R + 1] += 50.0
+    np.testing.assert_array_equal(cold_reference(lc, x0, xf2, q0_fixed)[0][:, I_R + 1],
+                                  cold_guess(x0, xf2, gp.K, gp.scenario.tof_guess_s, gp.env.g0_m_s2,
+                                             gp.vehicle.mass.dry_mass_kg, q0_fixed, gp.vehicle.engine.thrust_max_n,
+                                             True)[0][:, I_R + 1])
+    with pytest.raises(ConfigError, match="start"):
+        dataclasses.replace(gp.settings, start="lcvx3").validate()

@@ -14,7 +14,7 @@ from gnc import config
 from gnc.guidance.backend import SolverInstance
 from gnc.guidance.problem import GuidanceProblem
 from gnc.guidance.scvx import SCvxGuidance
-from gnc.guidance.trust import write_cost, write_gap_penalty
+from gnc.guidance.trust import block_view, write_cost, write_gap_penalty
 
 ND = config.data_path("problems/szmuk2018")
 
@@ -45,10 +45,18 @@ def test_gap_penalty_is_nonnegative_and_zero_only_when_tight():
     L = SimpleNamespace(iG=np.arange(K), iU=np.arange(K, 4 * K).reshape(K, 3))
     rng = np.random.default_rng(3)
     U_bar = rng.normal(size=(K, 3))
-    c = np.zeros(4 * K)
-    write_gap_penalty(c, L, U_bar, 0.1)
-    c_soft = np.zeros(4 * K)                              # the direction faded under |T_bar| ~ eps
-    write_gap_penalty(c_soft, L, 1e-4 * U_bar, 0.1, eps=1e-2)
+    n, d = np.empty(K), np.empty((K, 3))
+
+    def penalty(U_ref, eps):
+        c = np.zeros(4 * K)
+        write_gap_penalty(block_view(c, L.iG), block_view(c, L.iU), U_ref, 0.1, eps, n, d)
+        return c
+
+    c = penalty(U_bar, 0.0)
+    c_soft = penalty(1e-4 * U_bar, 1e-2)                  # the direction faded under |T_bar| ~ eps
+    U_off = U_bar.copy()
+    U_off[2] = 0.0                                        # no thrust at a node: no direction term there
+    assert np.all(penalty(U_off, 0.0)[L.iU[2]] == 0.0) and np.all(np.isfinite(penalty(U_off, 0.0)))
     assert np.all(np.linalg.norm(c_soft[L.iU], axis=1) < 0.1 * 0.2)
     for _ in range(50):                                  # feasible points of Eq. 27: Gamma >= |T|
         U = rng.normal(size=(K, 3))

@@ -10,8 +10,8 @@ from gnc.guidance.scvx import SCvxGuidance
 from gnc.models.dynamics import NU, NX
 
 
-def _ptr(**settings):
-    pr = GuidanceProblem.from_files("SCVxTime1", nodes=8)
+def _ptr(nodes=8, **settings):
+    pr = GuidanceProblem.from_files("SCVxTime1", nodes=nodes)
     s = dataclasses.replace(pr.settings, algorithm="ptr", **settings)
     return GuidanceProblem(pr.vehicle, pr.env, pr.scenario, s, pr.case, pr.K)
 
@@ -60,3 +60,38 @@ def test_virtual_control_weight_is_ptr_own_and_the_weight_set_for_the_paper_loop
         s0 = dataclasses.replace(s, ptr_w_nu=0.0)                  # 0: the weight set's
         ptr0 = GuidanceProblem(paper.vehicle, paper.env, paper.scenario, s0, paper.case, paper.K)
         assert virtual_control_weight(ptr0) == s.weights(w_set).w_nu
+
+
+def _peak_bytes(fn, calls=3):
+    import tracemalloc
+    fn()
+    tracemalloc.start()
+    tracemalloc.reset_peak()
+    base = tracemalloc.get_traced_memory()[0]
+    for _ in range(calls):
+        fn()
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return peak - base
+
+
+def test_ptr_cost_writers_allocate_no_arrays():
+    """House rule: the SCvx iteration allocates nothing.  The PTR cost (trust term and lossless gap penalty)
+    is written through views and buffers of TrustRegionInstance: the peak traced memory of a call does not
+    grow with K (what is left is Python objects; the fancy-indexed version grew by a (K, 14) array, 10 kB at
+    K = 30)."""
+    from gnc.guidance.trust import TrustRegionInstance, write_cost, write_gap_penalty
+    peaks = []
+    for K in (10, 100):
+        pr = _ptr(nodes=K)
+        x0, q0 = pr.initial_state()
+        inst = TrustRegionInstance(pr, q0)
+        U = np.tile([0.5 * pr.vehicle.engine.thrust_max_n, 1.0, 0.0], (K, 1))
+        X = np.tile(x0, (K, 1))
+        Xh, Uh = X / pr.scaling.x, U / pr.scaling.u
+        c_g, c_u = np.zeros(K), np.zeros((K, NU))
+        n, d = np.empty(K), np.empty((K, NU))
+        peaks.append((_peak_bytes(lambda: write_cost(pr, inst, Xh, Uh, U, 60.0, None, 2.0, True)),
+                      _peak_bytes(lambda: write_gap_penalty(c_g, c_u, U, 0.1, 1e3, n, d))))
+    (cost10, gap10), (cost100, gap100) = peaks
+    assert cost100 - cost10 < 8 * 90 and gap100 - gap10 < 8 * 90     # less than one float per added node
