@@ -28,13 +28,15 @@ from numba import njit
 
 from gnc.models.dynamics import N_SCRATCH, NU, NX, dynamics_jac_into
 
-# offsets of the blocks inside the flat augmented state
+# the flat augmented state: x (14), then the sensitivities as one row-major NX x NC matrix
+# M = [Phi | Bm | Bp | S] (NC = 14 + 3 + 3 + 1 columns), so that ``sigma A M`` is one contiguous row operation
 _OX = 0
-_OPHI = NX
-_OBM = _OPHI + NX * NX
-_OBP = _OBM + NX * NU
-_OS = _OBP + NX * NU
-NAUG = _OS + NX
+_OM = NX
+NC = NX + 2 * NU + 1
+_CBM = NX
+_CBP = NX + NU
+_CS = NX + 2 * NU
+NAUG = _OM + NX * NC
 
 
 class Workspace:
@@ -58,46 +60,41 @@ class Workspace:
 
 
 @njit(cache=True)
-def _aug_rhs(y, lam_m, lam_p, u_k, u_k1, cax_k, cax_k1, sigma, p, u, f, Aj, Bj, wk, dy):
-    """Right-hand side of the augmented (state + variational) system at one instant."""
+def _aug_rhs(y, lam_m, lam_p, u_k, u_k1, cax_k, cax_k1, sigma, p, u, f, Aj, Bj, wk, dy, nc):
+    """Right-hand side of the augmented (state + variational) system at one instant; ``nc`` = :data:`NC`."""
     for i in range(NU):
         u[i] = lam_m * u_k[i] + lam_p * u_k1[i]
     cax = lam_m * cax_k + lam_p * cax_k1
     dynamics_jac_into(y[_OX:_OX + NX], u, cax, p, f, Aj, Bj, True, wk)
     for i in range(NX):
         dy[_OX + i] = sigma * f[i]
-    # sigma * A @ [Phi | Bm | Bp | S] + forcing terms.  Row i of each product is accumulated as the rows l of
-    # [Phi | Bm | Bp | S] scaled by A[i, l], skipping the structural zeros of A (about half of it: r_y, r_z and
-    # omega_x enter no right-hand side) -- contiguous inner loops, the same sums in the same order as the
-    # dense l-loop, hence the same bits (tests/unit/gnc/test_discretize.py)
+    # sigma * A @ M + forcing terms.  Row i of the product is accumulated as the rows l of M scaled by A[i, l],
+    # skipping the structural zeros of A (about half of it: r_y, r_z and omega_x enter no right-hand side):
+    # one contiguous inner loop over the nc columns, the same sums in the same order as the dense l-loop, hence
+    # the same bits (tests/unit/gnc/test_discretize.py).  nc arrives as a run-time value on purpose: with the
+    # constant 22 LLVM unrolls the loop into scalar code instead of vectorising it (0.69 vs 1.14 us per product)
     for i in range(NX):
-        for j in range(NX):
-            dy[_OPHI + i * NX + j] = 0.0
-        for j in range(NU):
-            dy[_OBM + i * NU + j] = 0.0
-            dy[_OBP + i * NU + j] = 0.0
-        dy[_OS + i] = 0.0
+        r = _OM + i * nc
+        for j in range(nc):
+            dy[r + j] = 0.0
         for l in range(NX):
             a = Aj[i, l]
             if a == 0.0:
                 continue
-            for j in range(NX):
-                dy[_OPHI + i * NX + j] += a * y[_OPHI + l * NX + j]
-            for j in range(NU):
-                dy[_OBM + i * NU + j] += a * y[_OBM + l * NU + j]
-                dy[_OBP + i * NU + j] += a * y[_OBP + l * NU + j]
-            dy[_OS + i] += a * y[_OS + l]
+            s = _OM + l * nc
+            for j in range(nc):
+                dy[r + j] += a * y[s + j]
         for j in range(NX):
-            dy[_OPHI + i * NX + j] *= sigma
+            dy[r + j] *= sigma
         for j in range(NU):
-            dy[_OBM + i * NU + j] = sigma * (dy[_OBM + i * NU + j] + Bj[i, j] * lam_m)
-            dy[_OBP + i * NU + j] = sigma * (dy[_OBP + i * NU + j] + Bj[i, j] * lam_p)
-        dy[_OS + i] = sigma * dy[_OS + i] + f[i]
+            dy[r + _CBM + j] = sigma * (dy[r + _CBM + j] + Bj[i, j] * lam_m)
+            dy[r + _CBP + j] = sigma * (dy[r + _CBP + j] + Bj[i, j] * lam_p)
+        dy[r + _CS] = sigma * dy[r + _CS] + f[i]
 
 
 @njit(cache=True)
 def discretize_foh(X, U, sigma, cax, p, n_sub, A_out, Bm_out, Bp_out, S_out, z_out, xprop_out,
-                   scratch, Aj, Bj, f, u, wk):
+                   scratch, Aj, Bj, f, u, wk, nc=NC):
     """FOH discretisation of all K-1 intervals about ``(X, U, sigma)`` (physical units).
 
     ``X`` (K, 14), ``U`` (K, 3), ``cax`` (K,) per-node aerodynamic coefficient (Eq. 15 / Eq. 31).
@@ -112,35 +109,37 @@ def discretize_foh(X, U, sigma, cax, p, n_sub, A_out, Bm_out, Bp_out, S_out, z_o
     k3 = scratch[3]
     k4 = scratch[4]
     tmp = scratch[5]
+    naug = scratch.shape[1]         # NAUG, read at run time: the RK4 stage loops vectorise (see _aug_rhs)
     for k in range(K - 1):
         y[:] = 0.0
         for i in range(NX):
             y[_OX + i] = X[k, i]
-            y[_OPHI + i * NX + i] = 1.0
+            y[_OM + i * NC + i] = 1.0
         for s in range(n_sub):
             lm0 = 1.0 - s / n_sub
             lmh = 1.0 - (s + 0.5) / n_sub
             lm1 = 1.0 - (s + 1.0) / n_sub
-            _aug_rhs(y, lm0, 1.0 - lm0, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k1)
-            for i in range(NAUG):
+            _aug_rhs(y, lm0, 1.0 - lm0, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k1, nc)
+            for i in range(naug):
                 tmp[i] = y[i] + 0.5 * h * k1[i]
-            _aug_rhs(tmp, lmh, 1.0 - lmh, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k2)
-            for i in range(NAUG):
+            _aug_rhs(tmp, lmh, 1.0 - lmh, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k2, nc)
+            for i in range(naug):
                 tmp[i] = y[i] + 0.5 * h * k2[i]
-            _aug_rhs(tmp, lmh, 1.0 - lmh, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k3)
-            for i in range(NAUG):
+            _aug_rhs(tmp, lmh, 1.0 - lmh, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k3, nc)
+            for i in range(naug):
                 tmp[i] = y[i] + h * k3[i]
-            _aug_rhs(tmp, lm1, 1.0 - lm1, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k4)
-            for i in range(NAUG):
+            _aug_rhs(tmp, lm1, 1.0 - lm1, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k4, nc)
+            for i in range(naug):
                 y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         for i in range(NX):
+            r = _OM + i * NC
             xprop_out[k, i] = y[_OX + i]
-            S_out[k, i] = y[_OS + i]
+            S_out[k, i] = y[r + _CS]
             for j in range(NX):
-                A_out[k, i, j] = y[_OPHI + i * NX + j]
+                A_out[k, i, j] = y[r + j]
             for j in range(NU):
-                Bm_out[k, i, j] = y[_OBM + i * NU + j]
-                Bp_out[k, i, j] = y[_OBP + i * NU + j]
+                Bm_out[k, i, j] = y[r + _CBM + j]
+                Bp_out[k, i, j] = y[r + _CBP + j]
         for i in range(NX):
             acc = xprop_out[k, i] - S_out[k, i] * sigma
             for j in range(NX):
@@ -160,5 +159,5 @@ def discretize(ws: Workspace, X, U, sigma, cax, p, n_sub):
     U = np.ascontiguousarray(U, dtype=np.float64)
     cax = np.ascontiguousarray(cax, dtype=np.float64)
     discretize_foh(X, U, float(sigma), cax, p, int(n_sub), ws.A, ws.Bm, ws.Bp, ws.S, ws.z, ws.x_prop,
-                   ws.scratch, ws.jac_A, ws.jac_B, ws.f, ws.u, ws.wk)
+                   ws.scratch, ws.jac_A, ws.jac_B, ws.f, ws.u, ws.wk, NC)
     return ws
