@@ -44,13 +44,12 @@ from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Sub
                                   TrajectoryBuffer, clarabel_subsolution, make_result, snapshot)
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
-from gnc.guidance.thrust_schedule import write_thrust_bounds
+from gnc.guidance.thrust_schedule import PROBLEM_SCHEDULE, write_thrust_bounds
 from gnc.guidance.trust import (TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight, stationary,
                                 stc_weight, trust_metric, virtual_control_weight, write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
-PROBLEM_SCHEDULE = "problem"     # solve(thrust_schedule=) default: the problem's own thrust_schedule
 # hard radius of the PTR subproblem: the Eq. 19 rows stay in the layout, inactive (the quadratic term rules)
 _PTR_RADIUS = 1.0e3
 
@@ -91,8 +90,7 @@ class SCvxGuidance:
         self._sqrt_mu = np.sqrt(trust_metric(problem.settings, K)[K * NX:-1].reshape(K, NU))
         self._h_pos = np.empty(K)
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
-        self._sig_bounds = (0.0, np.inf)
-        self._schedule = None          # this solve's ThrustSchedule (solve's thrust_schedule)
+        self._sig_bounds, self._schedule = (0.0, np.inf), None   # ... and this solve's ThrustSchedule
         self._traj = [TrajectoryBuffer(K, problem.case.lossless), TrajectoryBuffer(K, problem.case.lossless)]
         self.cax_function = None   # aero-aware guidance (Eq. 31): callable(X) -> c_ax per node
         # solver backend: None = our assembled Clarabel problem; else callable(Subproblem, tol, time_left_s)
@@ -424,8 +422,7 @@ class SCvxGuidance:
         s = pr.settings
         x0 = np.asarray(x0, dtype=float)
         xf = pr.final_state() if xf is None else np.asarray(xf, dtype=float)
-        self._sig_bounds = pr.sigma_bounds(x0, xf)
-        self._schedule = pr.thrust_schedule
+        self._sig_bounds, self._schedule = pr.sigma_bounds(x0, xf), pr.thrust_schedule
         start = starting_reference(pr, x0, xf, q0_fixed, reference)
         if isinstance(start, str):
             raise ValueError(start)

@@ -174,9 +174,11 @@ def write_upper_bounds(b, r_thi, coast, t_max_hat, coast_hat, band_hi_hat, lo):
 
 
 _NO_COAST = np.zeros(0)
+#: ``schedule`` argument meaning "the problem's own ``thrust_schedule``" (``SCvxGuidance.solve`` default)
+PROBLEM_SCHEDULE = "problem"
 
 
-def write_thrust_bounds(problem, X, lo, b, layout, schedule="problem") -> None:
+def write_thrust_bounds(problem, X, lo, b, layout, schedule=PROBLEM_SCHEDULE) -> None:
     """Per-node thrust bounds of one subproblem about the reference ``X`` (physical): the lower bounds into
     ``lo`` (scaled, for :func:`gnc.guidance.socp.write_linearisations`), the upper bounds straight into ``b``
     (rows ``layout.r_thi``).  Without a schedule: the problem's own bounds (Eq. 12 / 18, the paper's numbers).
