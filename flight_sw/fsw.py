@@ -34,6 +34,7 @@ import numpy as np
 from flight_sw import telemetry as tm
 from flight_sw.engine_plan import EngineAwareGuidance
 from flight_sw.fallback import FallbackPlans
+from flight_sw.terminal_plan import TerminalPlans
 from flight_sw.guidance_task import GuidanceWorker
 from flight_sw.modes import Mode, ModeManager
 from flight_sw.params import FswParams, load_fsw
@@ -76,6 +77,7 @@ class FlightSoftware:
         self.worker = GuidanceWorker(solver, g, sp.guidance_budget_s, self.store, clock)
         self.fallback = FallbackPlans(self.problem, max(64, self.problem.K), clock, p.modes.plan_grace_s,
                                       terminal=self.control.terminal)
+        self.terminal_plans = TerminalPlans(self.problem, max(64, self.problem.K), self.control.terminal, clock)
         self._fallback_solver = fallback_solver     # built on first need (initial plan rejected) if None
         self.fallback_requests = 0
         self.guidance_from_last_good = 0              # requests made from the last good sample (this one lost)
@@ -216,6 +218,8 @@ class FlightSoftware:
         task = self.scheduler.tasks[0]
         if task.last_s > task.budget_s:
             self.faults["control-overrun"] += 1
+        if self.terminal_plans.due and self._have_good and self._bad_run == 0:
+            self.events.extend(filter(None, [self.terminal_plans.run_due(self._good)]))   # off the control task
         if self.fallback.due and self._have_good and self._bad_run == 0:
             try:                              # off the control task, like a guidance solve
                 ev = self.fallback.run_due(self._good, self.controller.ref)
@@ -296,7 +300,7 @@ class FlightSoftware:
                 ctl.fins = True
                 out = ctl.tick_plan(s, table)
             elif mode == Mode.TERMINAL or (mode == Mode.SAFE and ctl.off_pad):
-                out = ctl.tick_terminal(s)
+                out = self.terminal_plans.tick(t, s, ctl)
                 if mode == Mode.TERMINAL and ctl.off_pad:      # the defined response to a pad out of reach
                     self.modes.to(t, Mode.SAFE, ctl.off_pad_reason)
             elif mode == Mode.TOUCHDOWN:

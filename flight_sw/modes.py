@@ -7,7 +7,9 @@ ENTRY              waiting for the first plan: retro-thrust along ``g e1 + k (v_
                    the flow, engine first)
 POWERED_DESCENT    following the plan in force (gnc.control: lookup, PID, allocation): the stored 6-DoF plan,
                    or the 3-DoF LCvx fallback plan (flight_sw.fallback); re-plans every 10 s
-TERMINAL           terminal burn below 1 km, TVC only (gnc.control.terminal); no more re-plans
+TERMINAL           terminal burn below 1 km, TVC only (gnc.control.terminal); no more 6-DoF re-plans.  Handed
+                   a state the burn cannot land from (the forced hand-over at altitude_min_m), it first flies
+                   its own short LCvx plan to a gate above the pad (flight_sw.terminal_plan)
 TOUCHDOWN          landed (at rest near the pad, confirmed): engine off, actuators centred (latched)
 SAFE               defined fault response (latched), a defined landing: the minimum-landing-error LCvx plan
                    (the pad, or the nearest reachable point; re-planned every 10 s; it never climbs) down to

@@ -1,0 +1,104 @@
+"""The terminal phase's own LCvx plan (flight_sw.terminal_plan): from a hand-over state the closed-form law cannot
+land from, a plan within the terminal phase's limits to a gate above the pad; from a landable one, the law."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flight_sw.terminal_plan import TerminalLcvx, TerminalPlans
+from gnc import config
+from gnc.control.params import load_control
+from gnc.guidance.cases import get_case
+from gnc.guidance.problem import GuidanceProblem
+from gnc.models.dynamics import I_M, I_Q, I_R, I_V
+
+TERM = load_control().terminal
+# envelope point 3 at its forced hand-over (525 m): -200 m/s, 92 m short of the pad sliding 48 m/s towards it
+HANDOVER = (8801.0, (524.9, -7.3, -92.0), (-200.4, 3.9, 47.7))
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return GuidanceProblem(config.load_vehicle(), config.load_environment(), config.load_scenario(),
+                           config.load_guidance(), get_case("LosslessTime2"), 30)
+
+
+def _x(m, r, v):
+    x = np.zeros(14)
+    x[I_M], x[I_R:I_R + 3], x[I_V:I_V + 3], x[I_Q + 3] = m, r, v, 1.0
+    return x
+
+
+def test_plan_from_an_unlandable_handover_reaches_the_gate_within_the_terminal_limits(problem):
+    lc = TerminalLcvx(problem, 64, TERM)
+    x = _x(*HANDOVER)
+    assert lc.plan(45.6, x, "landing-error") and lc.reachable, lc.last_message
+    tb, n = lc.table, lc.table.n
+    assert n == TerminalLcvx.NODES and tb.t_s[0] == 45.6
+    assert tb.X[n - 1, I_R] == pytest.approx(TerminalLcvx.GATE_ALTITUDE_M, abs=0.5)
+    assert np.hypot(*tb.X[n - 1, I_R + 1:I_R + 3]) < 1.0                 # above the pad
+    assert tb.X[n - 1, I_V] == pytest.approx(-TerminalLcvx.GATE_SPEED_M_S, abs=0.5)
+    T = np.linalg.norm(tb.U[:n], axis=1)
+    t_max = problem.vehicle.engine.thrust_max_n
+    assert np.all(T <= TERM.thrust_fraction * t_max * (1 + 1e-3))         # the law's share: the rest is margin
+    # never coasting: the vacuum floor at FLOOR_SHARE of T_max, net of the back pressure (at most sea level's)
+    back_pressure_n = problem.vehicle.engine.nozzle_exit_area_m2 * 101325.0
+    assert np.all(T >= TerminalLcvx.FLOOR_SHARE * t_max - back_pressure_n - 1.0)
+    tilt = np.degrees(np.arccos(np.clip(tb.U[:n, 0] / T, -1.0, 1.0)))
+    assert np.all(tilt <= TerminalLcvx.TILT_MAX_DEG + 0.5)
+    assert np.all(np.diff(tb.X[:n, I_M]) < 0.0) and np.max(tb.X[:n, I_V]) <= 1.0     # burns, never climbs
+
+
+class _Ctl:
+    """TEST DOUBLE of the controller's terminal interface: records which law flew the tick."""
+
+    def __init__(self, landable):
+        self.landable, self.calls, self.off_pad, self.fins = landable, [], False, False
+        self.site_yz_m = np.zeros(2)
+        self.terminal_ignited = False
+
+    def terminal_landable(self, s):
+        return self.landable
+
+    def tick_terminal(self, s):
+        self.calls.append("law")
+        return np.zeros(3)
+
+    def tick_plan(self, s, table):
+        self.calls.append("plan")
+        return np.zeros(3)
+
+    def seed_prefilter(self, s):
+        pass
+
+
+def _sample(t, m, r, v):
+    s = np.zeros(16)
+    s[0], s[1], s[2:5], s[5:8], s[11], s[15] = t, m, r, v, 1.0, 1.0
+    return s
+
+
+def test_a_landable_handover_is_flown_by_the_law_and_never_planned(problem):
+    tp, ctl = TerminalPlans(problem, 64, TERM), _Ctl(landable=True)
+    s = _sample(70.0, 8474.0, (1004.7, 6.6, -48.1), (-179.9, 0.4, 13.8))   # the nominal flight's hand-over
+    for k in range(5):
+        s[0] = 70.0 + 0.5 * k
+        tp.tick(s[0], s, ctl)
+        assert tp.run_due(s) is None
+    assert ctl.calls == ["law"] * 5 and not tp.planner.has_plan
+
+
+def test_an_unlandable_handover_flies_the_plan_then_the_law_with_its_burn_lit(problem):
+    tp, ctl = TerminalPlans(problem, 64, TERM), _Ctl(landable=False)
+    m, r, v = HANDOVER
+    s = _sample(45.6, m, r, v)
+    tp.tick(45.6, s, ctl)                      # no plan yet: the law; the plan is due
+    assert ctl.calls == ["law"] and tp.due
+    assert tp.run_due(s)["event"] == "terminal-plan"
+    tp.tick(45.61, s, ctl)
+    assert ctl.calls[-1] == "plan" and not ctl.terminal_ignited
+    low = _sample(46.0, m, (0.5 * TerminalLcvx.GATE_ALTITUDE_M, 0.0, 0.0), (-3.0, 0.0, 0.0))
+    tp.tick(46.0, low, ctl)                    # under the gate: the law takes over, burn lit, no more plans
+    assert ctl.calls[-1] == "law" and ctl.terminal_ignited and not tp.due
+    tp.tick(48.0, low, ctl)                    # ... for good: no re-plan asked for once handed to the law
+    assert ctl.calls[-1] == "law" and not tp.due
