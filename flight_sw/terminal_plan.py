@@ -30,10 +30,11 @@ __all__ = ["TerminalLcvx", "TerminalPlans"]
 
 class TerminalLcvx(LcvxPlanner):
     """:class:`LcvxPlanner` for the terminal phase: thrust up to ``terminal.thrust_fraction`` of T_max (the rest
-    is the tracking margin the law also keeps), thrust within :attr:`TILT_MAX_DEG` of the vertical, no
+    is the tracking margin the law also keeps), at least :attr:`FLOOR_SHARE` of it, thrust within
+    :attr:`TILT_MAX_DEG` of the vertical, to a gate :attr:`GATE_ALTITUDE_M` above the landing point, no
     angle-of-attack cone (low dynamic pressure), flight times from :attr:`TF_MIN_S` to :attr:`TF_MAX_S`."""
 
-    TILT_MAX_DEG = 45.0
+    TILT_MAX_DEG = 30.0       # 45 deg: envelope point 17 lost control in closed loop (30: 24 m, 1.87 m/s)
     TF_MIN_S = 1.0
     TF_MAX_S = 60.0
     FLOOR_SHARE = 0.2         # no coast in the terminal plan: a tilted body at the engine's floor has no
@@ -82,6 +83,10 @@ class TerminalPlans:
     clock : callable
     """
 
+    #: a hand-over this close above ``altitude_min_m`` is the forced one; a hand-over from higher up was
+    #: landable when made and stays with the law (the Fig. 9 tables-aero flight handed over at 900 m and lost
+    #: control on the plan one tick later: 60 deg/s; with the law, as before, it lands soft)
+    FORCED_MARGIN_M = 10.0
     REPLAN_S = 1.0            # re-planned at this period from the current state (feedback on the plan)
     SWITCH_ALTITUDE_M = TerminalLcvx.GATE_ALTITUDE_M   # the law, also if the plan is late at its gate
 
@@ -100,8 +105,9 @@ class TerminalPlans:
         """One terminal-phase control tick on the sample ``s``: the plan (asking for the next re-plan when due)
         or the law."""
         lc = self.planner
-        if self.use_plan is None:             # decided once, at the hand-over
-            self.use_plan = self.enabled and not ctl.terminal_landable(s)
+        if self.use_plan is None:             # decided once, at the hand-over: only a forced one (the plan
+            forced = s[S_R] <= ctl.control.terminal.altitude_min_m + self.FORCED_MARGIN_M   # reached the floor)
+            self.use_plan = bool(self.enabled and forced and not ctl.terminal_landable(s))
         if not self.use_plan:
             return ctl.tick_terminal(s)
         if not self.handed_to_law and t >= self.next_s:

@@ -2,6 +2,8 @@
 land from, a plan within the terminal phase's limits to a gate above the pad; from a landable one, the law."""
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -13,8 +15,8 @@ from gnc.guidance.problem import GuidanceProblem
 from gnc.models.dynamics import I_M, I_Q, I_R, I_V
 
 TERM = load_control().terminal
-# envelope point 3 at its forced hand-over (525 m): -200 m/s, 92 m short of the pad sliding 48 m/s towards it
-HANDOVER = (8801.0, (524.9, -7.3, -92.0), (-200.4, 3.9, 47.7))
+# envelope point 3 at its forced hand-over (500 m): -200 m/s, 92 m short of the pad sliding 48 m/s towards it
+HANDOVER = (8801.0, (499.0, -7.3, -92.0), (-200.4, 3.9, 47.7))
 
 
 @pytest.fixture(scope="module")
@@ -56,6 +58,7 @@ class _Ctl:
         self.landable, self.calls, self.off_pad, self.fins = landable, [], False, False
         self.site_yz_m = np.zeros(2)
         self.terminal_ignited = False
+        self.control = SimpleNamespace(terminal=TERM)
 
     def terminal_landable(self, s):
         return self.landable
@@ -86,6 +89,14 @@ def test_a_landable_handover_is_flown_by_the_law_and_never_planned(problem):
         tp.tick(s[0], s, ctl)
         assert tp.run_due(s) is None
     assert ctl.calls == ["law"] * 5 and not tp.planner.has_plan
+
+
+def test_an_unlandable_handover_from_higher_up_than_the_floor_stays_with_the_law(problem):
+    tp, ctl = TerminalPlans(problem, 64, TERM), _Ctl(landable=False)
+    m, r, v = HANDOVER
+    s = _sample(40.0, m, (TERM.altitude_min_m + 2.0 * TerminalPlans.FORCED_MARGIN_M, r[1], r[2]), v)
+    tp.tick(40.0, s, ctl)
+    assert ctl.calls == ["law"] and not tp.due and tp.use_plan is False
 
 
 def test_an_unlandable_handover_flies_the_plan_then_the_law_with_its_burn_lit(problem):
