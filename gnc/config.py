@@ -243,6 +243,9 @@ class Guidance:
     # fidelity of a PTR step (unplanned re-integrated defect per unit step): rejected above max, relax under
     ptr_fidelity_max: float = 0.03
     ptr_fidelity_relax: float = 0.005
+    # PTR: second-order correction of each step whose re-integrated defect is over tol_virtual (one more
+    # solve of the same subproblem with the linearisation error added to its offsets; gnc.guidance.correction)
+    ptr_second_order: bool = False
     ptr_defect_progress: float = 0.0   # PTR: also accept a candidate whose defect is under this fraction of the reference's
     solver_tol: float = 1e-6           # Clarabel gap/feasibility tolerances near convergence
     solver_tol_coarse: float = 1e-4    # ... while the SCvx step is still large (first iteration included)
@@ -252,6 +255,9 @@ class Guidance:
     stc_enable: bool = True
     stc_latch_after: int = 3           # PTR: iteration from which a triggered node keeps its AoA bound (warm: 1)
     stc_trigger_margin: float = 0.1    # PTR: triggered above (1 - margin) Q_max (problem.aoa_linearisation)
+    # PTR: the form of Eq. 10 -- "latched" (a trigger set that only grows, problem.aoa_linearisation) or "band"
+    # (continuous, the cone opening over stc_trigger_margin Q_max below Q_max: gnc.guidance.aoa)
+    stc_form: str = "latched"
     stc_buffer_weight: float = 1.0e3   # penalty on the STC virtual buffer (keeps subproblems feasible)
     integration_substeps: int = 10     # RK4 steps per interval of the FOH discretisation
     # Lossless Time/Mass cases: Gamma enters no cost, so nothing keeps Gamma = |T| (Eq. 27 slack) -- a small
@@ -278,6 +284,9 @@ class Guidance:
         require(0 < self.sigma_min_s < self.sigma_max_s, "sigma bounds: need 0 < sigma_min_s < sigma_max_s")
         require(self.algorithm in ALGORITHMS,
                  f"algorithm: unknown SCP algorithm {self.algorithm!r} (expected one of {', '.join(ALGORITHMS)})")
+        require(self.stc_form in ("latched", "band"),
+                 f"stc_form: unknown AoA form {self.stc_form!r} (expected 'latched' or 'band')")
+        require(self.stc_form != "band" or self.stc_trigger_margin > 0, "stc_trigger_margin: must be > 0 for 'band'")
         require(self.start in STARTS, f"start: unknown cold start {self.start!r} (expected one of {', '.join(STARTS)})")
         require(0 < self.ptr_weight_min <= self.ptr_weight <= self.ptr_weight_max
                  and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,

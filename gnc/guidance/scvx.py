@@ -12,8 +12,10 @@ against the subproblem's prediction ``L(z) = cost(z) + w_nu |nu|_2 + w_beta sum 
 * ``"ptr"`` -- the penalised trust region of Reynolds, Malyuta et al. (2022, SCPToolbox.jl's PTR): the trust
   region is the quadratic penalty ``w (|X - X_bar|^2 + |U - U_bar|^2 + (sigma - sigma_bar)^2)`` (scaled) in the
   subproblem's cost; its weight adapts on the fidelity of each step and the alignment of consecutive steps.
-  Scales, sigma bounds and tolerances come from the problem (:mod:`.scaling`); the state-triggered AoA
-  constraint is the bound itself on a latched trigger set (:func:`.problem.aoa_linearisation`).
+  Scales, sigma bounds and tolerances come from the problem (:mod:`.scaling`); the AoA constraint (Eq. 10) is
+  continuous (``stc_form = "band"``, :mod:`.aoa`) or the bound on a latched trigger set
+  (:func:`.problem.aoa_linearisation`); ``ptr_second_order`` re-solves each step whose re-integrated defect is
+  over ``tol_virtual`` with its linearisation error in the offsets (:mod:`.correction`).
 * ``"paper"`` (shipped default) -- the paper's Eqs. 19-21: the linear penalty ``w_Delta |Delta| + w_sigma
   Delta_sigma`` with a hard radius grown or shrunk by the ratio ``rho = (J_ref - J_new) / (J_ref - L_new)``
   (rejected candidates discarded), its own fixed scaling and stall rule: it reproduces the Table 1 runs of
@@ -37,25 +39,26 @@ import time
 
 import numpy as np
 
+from gnc.guidance.aoa import aoa_band_linearisation
+from gnc.guidance.correction import SecondOrderCorrection
 from gnc.guidance.discretize import Workspace, discretize
+from gnc.guidance.exposed import ExposedSubproblem
 from gnc.guidance.problem import (GuidanceProblem, aoa_linearisation, objective, objective_model, stc_linearisation,
                                   usage)
 from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Subproblem, SubSolution,  # noqa: F401
-                                  TrajectoryBuffer, clarabel_subsolution, make_result, snapshot)
+                                  TrajectoryBuffer, clarabel_subsolution, make_result)
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
 from gnc.guidance.thrust_schedule import write_thrust_bounds
-from gnc.guidance.trust import (TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight, stationary,
-                                stc_weight, trust_metric, virtual_control_weight, write_cost)
+from gnc.guidance.trust import (PTR_RADIUS, TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight,
+                                stationary, stc_weight, trust_metric, virtual_control_weight, write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
-# hard radius of the PTR subproblem: the Eq. 19 rows stay in the layout, inactive (the quadratic term rules)
-_PTR_RADIUS = 1.0e3
 
 
 
-class SCvxGuidance:
+class SCvxGuidance(ExposedSubproblem):
     """Re-usable SCP guidance for one :class:`GuidanceProblem` (one case and K).
 
     ``solve(x0, q0_fixed, reference=None, budget_s=None)`` runs the loop from the cold guess or from the
@@ -93,6 +96,7 @@ class SCvxGuidance:
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
         self._sig_bounds = (0.0, np.inf)
         self._traj = [TrajectoryBuffer(K, problem.case.lossless), TrajectoryBuffer(K, problem.case.lossless)]
+        self._soc = SecondOrderCorrection(K, problem.case.lossless)     # PTR: its buffers
         self.cax_function = None   # aero-aware guidance (Eq. 31): callable(X) -> c_ax per node
         # solver backend: None = our assembled Clarabel problem; else callable(Subproblem, tol, time_left_s)
         # -> SubSolution (the CVXPY baselines of bench/ plug in here and run the very same loop)
@@ -138,7 +142,10 @@ class SCvxGuidance:
         pr = self.problem
         sc = pr.scenario
         cos_a = np.cos(np.radians(sc.alpha_max_deg))
-        if self.algorithm != "paper":
+        if self.algorithm != "paper" and pr.settings.stc_form == "band":
+            aoa_band_linearisation(X, self._atm, sc.q_max_pa, pr.settings.stc_trigger_margin, cos_a, pr.stc_scale,
+                                   self.dx, self._stc_coef, self._stc_b, hout)
+        elif self.algorithm != "paper":
             q_trig = sc.q_max_pa * (1.0 - pr.settings.stc_trigger_margin)
             aoa_linearisation(X, self._atm, sc.q_max_pa, q_trig, cos_a, pr.stc_scale, self.dx,
                               self._active if candidate else self._latched, not candidate, self._stc_coef,
@@ -189,6 +196,23 @@ class SCvxGuidance:
         np.sqrt(np.add.reduce(np.multiply(dU, dU, out=dU), axis=1, out=nu), out=nu)
         return float(np.max(np.add(nx, nu, out=nx)))
 
+    def _second_order(self, inst, ws_ref, ws_cand, cand, dmax, tol, left):
+        """The candidate ``cand`` after its second-order correction (:class:`.correction.SecondOrderCorrection`)
+        with its merit, or None when the correction does not lower the worst defect ``dmax``."""
+        soc = self._soc
+        sub = soc.solve(inst, ws_ref, ws_cand, cand[0], cand[1], cand[2], self.dx, tol, left)
+        if not sub.usable:
+            return None
+        X, U, sigma, G = self._physical(sub, soc.traj)[:4]
+        discretize(soc.ws, X, U, sigma, self.cax, self.problem.params, self.problem.settings.integration_substeps)
+        self._stc(X, soc.h, candidate=True)
+        merit = self._merit(X, U, sigma, G, soc.ws, soc.h)
+        if not merit[2] < dmax:
+            self._stc(cand[0], self._stc_h_cand, candidate=True)     # the candidate's own trigger flags back
+            return None
+        self._stc_h_cand[:] = soc.h
+        return (X, U, sigma, G) + model_penalties(inst, sub.z), merit
+
     def _update_cax(self, X) -> bool:
         """Re-evaluate Eq. 31 on ``X``; True if any node's c_ax moved by more than ``tol_cax``."""
         new = self.cax_function(X)
@@ -222,7 +246,7 @@ class SCvxGuidance:
             b[L.r_stc] = self._stc_b
         # trust regions, Eq. 19 (rows absent under PTR: socp.Structure.trust_rows), and the sigma bounds
         if L.st.trust_rows:
-            b[L.r_radius] = _PTR_RADIUS if ptr else radius
+            b[L.r_radius] = PTR_RADIUS if ptr else radius
             b[L.r_sig_tr] = sigma / ds
             b[L.r_sig_tr + 1] = -sigma / ds
             np.negative(Xh, out=inst.b_trx)
@@ -343,6 +367,14 @@ class SCvxGuidance:
             t_disc_c = time.perf_counter() - t0
             self._stc(Xc, self._stc_h_cand, candidate=True)
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
+            if ptr and s.ptr_second_order and dmax >= s.tol_virtual and self.subsolver is None:
+                t0 = time.perf_counter()
+                soc = self._second_order(inst, ws_ref, ws_cand, (Xc, Uc, sig_c), dmax, tol,
+                                         budget - (time.perf_counter() - t_start))
+                t_sol += time.perf_counter() - t0
+                if soc is not None:       # the corrected candidate replaces it (buffers swapped)
+                    (Xc, Uc, sig_c, Gc, nu_norm, beta_sum), (J_c, cost_c, dmax) = soc
+                    ws_cand, spare = self._soc.swap(ws_cand, spare)
             model_c = objective_model(pr, Xc, Uc, sig_c, Gc, sigma, usage(pr, U, Gamma))
             L_c = model_c + virtual_control_weight(pr) * nu_norm + stc_weight(pr) * beta_sum * L.st.stc
             pred = J_ref - L_c
@@ -362,7 +394,7 @@ class SCvxGuidance:
             if ptr:
                 self._dz[-1] = (sig_c - sigma) / pr.scaling.sigma
                 radius = next_weight(s, radius, fidelity, accepted,
-                                     alignment(self._dz, self._dz_prev) if accepted else 0.0)
+                                     alignment(self._dz, self._dz_prev) if accepted else 0.0, step, tol)
                 if accepted:
                     self._dz_prev[:] = self._dz
             else:
@@ -408,41 +440,6 @@ class SCvxGuidance:
         # the result owns its arrays (the loop buffers are re-used by the next solve)
         return self._result(status, msg, (X.copy(), U.copy(), None if Gamma is None else Gamma.copy(), sigma),
                             history, t_start, ws_ref)
-
-    # ------------------------------------------------------------------ one subproblem, exposed
-    def first_subproblem(self, x0, q0_fixed: bool = False, reference=None, radius: float | None = None,
-                         xf=None) -> Subproblem:
-        """Linearise about the cold guess (or ``reference``), assemble, and return a snapshot of the SOCP.
-
-        It carries the assembled Clarabel data and the scaled discrete model (for independent formulations:
-        tests, bench/); ``radius``: the hard radius (paper) or the PTR weight, default the settings' cold one.
-        """
-        pr = self.problem
-        s = pr.settings
-        x0 = np.asarray(x0, dtype=float)
-        xf = pr.final_state() if xf is None else np.asarray(xf, dtype=float)
-        self._sig_bounds = pr.sigma_bounds(x0, xf)
-        start = starting_reference(pr, x0, xf, q0_fixed, reference)
-        if isinstance(start, str):
-            raise ValueError(start)
-        X, U, sigma, Gamma = start
-        if radius is None:
-            radius = s.ptr_weight if self.algorithm == "ptr" else s.trust_radius_init
-        inst = self.instance(q0_fixed)
-        ws = self._ws[0]
-        if self.cax_function is not None:
-            self.cax[:] = self.cax_function(X)
-        discretize(ws, X, U, sigma, self.cax, pr.params, s.integration_substeps)
-        self._assemble(inst, ws, X, U, sigma, Gamma, x0, xf, radius)
-        return self._snapshot(inst, ws, X, U, sigma, Gamma, x0, xf, radius, q0_fixed)
-
-    def _snapshot(self, inst, ws, X, U, sigma, Gamma, x0, xf, radius, q0_fixed) -> Subproblem:
-        """Copy of the assembled subproblem and of the scaled discrete model it was built from."""
-        ptr = self.algorithm == "ptr"
-        st = inst.layout.st.stc
-        return snapshot(self.problem, inst, ws, self.dx, X, U, sigma, Gamma, x0, xf, q0_fixed,
-                        _PTR_RADIUS if ptr else radius, radius if ptr else 0.0, self._sig_bounds,
-                        self._stc_coef.copy() if st else None, self._stc_b.copy() if st else None)
 
     def _result(self, status, msg, traj, history, t_start, ws=None) -> GuidanceResult:
         defect, per = (float("nan"), {}) if traj is None else reintegration_defects(ws, traj[0], self.dx)

@@ -19,6 +19,11 @@ from gnc.guidance.problem import trapezoid_weights, usage, usage_weight
 from gnc.models.dynamics import I_M, I_Q, NU, NX
 
 
+# hard radius of the Eq. 19 rows under PTR when a layout keeps them (socp.Structure.trust_rows): inactive, the
+# quadratic term rules (tests/unit/gnc/test_socp.py)
+PTR_RADIUS = 1.0e3
+
+
 def trust_metric(s, K: int) -> np.ndarray:
     """Per-column factors of the PTR quadratic trust region, in :func:`gnc.guidance.backend.trust_columns` order
     (X row-major, U row-major, sigma): 1 everywhere but the axial thrust ``T_x`` (``ptr_trust_thrust_axial``).
@@ -124,14 +129,33 @@ def accept_ptr(s, dmax: float, nu_norm: float, step: float, d_ref: float = 0.0) 
     return ok, fidelity
 
 
-def next_weight(s, w: float, fidelity: float, accepted: bool, align: float) -> float:
+def step_noise(w: float, tol: float) -> float:
+    """Size of a PTR step that the subproblem's solve alone can produce: an interior-point solution within a
+    gap ``tol`` (objective ~1, scaled) of the optimum of ``... + w |z - z_bar|^2`` is within ``sqrt(tol / w)``
+    of it, so steps under :data:`STEP_NOISE_FACTOR` times that carry no direction."""
+    return STEP_NOISE_FACTOR * float(np.sqrt(tol / w))
+
+
+# steps under this many times sqrt(tol / w) are the solve's noise (next_weight, step_noise)
+STEP_NOISE_FACTOR = 3.0
+
+
+def next_weight(s, w: float, fidelity: float, accepted: bool, align: float, step: float = np.inf,
+                tol: float = 0.0) -> float:
     """PTR: the weight of the quadratic term after a step (the inverse of a radius).
 
-    Stiffer after a rejected candidate (the linearisation did not hold) or a step that turns back on the
-    previous one (``align < 0``: the iterates jitter between near-equivalent subproblem optima); looser after a
-    step whose linearisation held well and that goes on in the previous step's direction (a march towards an
-    optimum far away, e.g. an ignition time sliding node by node); unchanged otherwise.
+    Looser, down to the nominal ``ptr_weight``, after an accepted step at the noise floor of its solve
+    (:func:`step_noise`, ``tol`` its tolerance): there the alignment of consecutive steps is noise, and a weight
+    above the nominal one makes the step test unreachable
+    (``stationary`` measures ``step * w``) -- on Table 2 under the flight software's AoA settings the weight
+    cycled 16 ... 1024 with steps of 5e-5 to the iteration cap.  Stiffer after a rejected candidate (the
+    linearisation did not hold) or a step that turns back on the previous one (``align < 0``: the iterates
+    jitter between near-equivalent subproblem optima); looser after a step whose linearisation held well and
+    that goes on in the previous step's direction (a march towards an optimum far away, e.g. an ignition time
+    sliding node by node); unchanged otherwise.
     """
+    if accepted and tol > 0.0 and w > s.ptr_weight and step < step_noise(w, tol):
+        return max(w / s.ptr_weight_factor, s.ptr_weight)
     if not accepted or align < 0.0:
         return min(w * s.ptr_weight_factor, s.ptr_weight_max)
     if fidelity < s.ptr_fidelity_relax and align > 0.5:

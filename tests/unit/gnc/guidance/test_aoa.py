@@ -61,3 +61,57 @@ def test_trigger_margin_latch_and_candidate_rows():
     q_node = 0.5 * rho * fast[4:7] @ fast[4:7]
     assert _run(X, [0, 0, 0], True, q_max=q_node / 0.95, q_trig=q_node / 0.95 * 0.9)[3][0] == 1.0
     assert _run(X, [0, 0, 0], True, q_max=q_node / 0.95, q_trig=q_node / 0.95)[3][0] == 0.0
+
+
+# ---------------------------------------------------------------- the continuous band form (gnc.guidance.aoa)
+def _band(X, band=0.1, q_max=4e4, cos_a=np.cos(np.radians(5.0)), hs=4e7):
+    from gnc.guidance.aoa import aoa_band_linearisation
+    K = X.shape[0]
+    dx = np.concatenate([[1.4e4], [3e4] * 3, [1.3e3] * 3, [1.0] * 4, [0.5] * 3])
+    coef, b, h = np.zeros((K, 8)), np.zeros(K), np.zeros(K)
+    aoa_band_linearisation(X, ATM, q_max, band, cos_a, hs, dx, coef, b, h)
+    return coef, b, h, dx
+
+
+def _h_band(x, band=0.1, q_max=4e4, cos_a=np.cos(np.radians(5.0)), hs=4e7):
+    """The band form written again: Q_max (c_alpha - |v| phi(Q)) / h_scale, phi = 2 smoothstep(t)."""
+    rho = atmosphere_state(1, x[1], 0.0, 0.0, 1.0)[0]
+    v = x[4:7]
+    Q = 0.5 * rho * v @ v
+    t = np.clip((q_max - Q) / (band * q_max), 0.0, 1.0)
+    phi = 2.0 * (3.0 * t ** 2 - 2.0 * t ** 3)
+    return q_max / hs * (_c_alpha(x, cos_a) - np.linalg.norm(v) * phi)
+
+
+@pytest.mark.parametrize("speed", [600.0, 380.0, 200.0])      # above Q_max, inside the band, below it
+def test_band_row_is_the_linearised_band_form_with_finite_difference_gradients(speed):
+    rho = atmosphere_state(1, 8000.0, 0.0, 0.0, 1.0)[0]
+    u = np.array([-0.8, 0.05, 0.6]) / np.linalg.norm([-0.8, 0.05, 0.6])
+    x = _state(8000.0, speed * u, [0.05, 0.3, -0.1, 0.94])
+    Q = 0.5 * rho * speed ** 2
+    coef, b, h, dx = _band(x[None, :])
+    assert h[0] == pytest.approx(_h_band(x), rel=1e-10)
+    if Q >= 4e4:                                   # Eq. 10 itself above Q_max
+        assert h[0] == pytest.approx(4e4 * _c_alpha(x, np.cos(np.radians(5.0))) / 4e7, rel=1e-12)
+    for j, col in enumerate(COLS):
+        e = np.zeros(14)
+        e[col] = 1e-6 * max(1.0, abs(x[col]))
+        fd = (_h_band(x + e) - _h_band(x - e)) / (2 * e[col])
+        assert coef[0, j] == pytest.approx(fd * dx[col], rel=1e-5, abs=1e-9), col
+    assert coef[0] @ (x[COLS] / dx[COLS]) - b[0] == pytest.approx(h[0], rel=1e-9, abs=1e-12)
+
+
+def test_band_form_is_continuous_implies_eq10_and_frees_slow_nodes():
+    """h is continuous in Q (no switch at the trigger); above Q_max it is Eq. 10; under (1 - m) Q_max it is
+    negative whatever the attitude (the constraint is off without a trigger set)."""
+    rho = atmosphere_state(1, 8000.0, 0.0, 0.0, 1.0)[0]
+    v_qmax = np.sqrt(2 * 4e4 / rho)
+    u = np.array([-0.8, 0.05, 0.6]) / np.linalg.norm([-0.8, 0.05, 0.6])
+    q = [0.6, -0.2, 0.1, 0.75]                      # far off engine first: violates Eq. 10 where it applies
+    speeds = v_qmax * np.sqrt(np.linspace(0.8, 1.1, 301))       # Q from 0.8 to 1.1 Q_max
+    X = np.array([_state(8000.0, s * u, q) for s in speeds])
+    h = _band(X)[2]
+    assert np.max(np.abs(np.diff(h))) < 0.05 * np.max(np.abs(h))
+    Qs = 0.5 * rho * speeds ** 2
+    assert np.all(h[Qs >= 4e4] > 0)                 # the violation is seen above Q_max
+    assert np.all(h[Qs <= 0.9 * 4e4] < 0)           # and nothing is asked below the band

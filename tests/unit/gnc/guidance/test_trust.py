@@ -95,3 +95,22 @@ def test_ptr_cost_writers_allocate_no_arrays():
                       _peak_bytes(lambda: write_gap_penalty(c_g, c_u, U, 0.1, 1e3, n, d))))
     (cost10, gap10), (cost100, gap100) = peaks
     assert cost100 - cost10 < 8 * 90 and gap100 - gap10 < 8 * 90     # less than one float per added node
+
+
+def test_weight_relaxes_on_steps_at_the_noise_floor_of_the_solve():
+    """A step within sqrt(tol / w) of zero is the interior-point solve's noise: its alignment says nothing, and
+    a stiffer weight would make the step test (step * w) unreachable -- the weight relaxes instead."""
+    from gnc.guidance.trust import next_weight, step_noise
+    s = _ptr().settings
+    w, tol = 256.0, 1e-6
+    assert step_noise(w, tol) == pytest.approx(3.0 * np.sqrt(tol / w))
+    noise = 0.2 * step_noise(w, tol)
+    assert next_weight(s, w, 0.0, True, -1.0, noise, tol) == w / s.ptr_weight_factor       # noise: relax
+    assert next_weight(s, w, 0.0, True, -1.0, 1e-2, tol) == min(w * s.ptr_weight_factor, s.ptr_weight_max)
+    assert next_weight(s, w, 0.0, False, 1.0, noise, tol) > w                               # rejected: stiffer
+    w0 = s.ptr_weight                                     # never below the nominal weight on noise
+    assert next_weight(s, w0, 0.0, True, 0.0, 0.2 * step_noise(w0, tol), tol) == w0
+    # the test it protects: at the stiff weight the noise alone fails the step test, relaxed it passes
+    from gnc.guidance.trust import stationary
+    assert not stationary(s, True, step_noise(w, tol), 0.0, w)
+    assert stationary(s, True, step_noise(s.ptr_weight, tol) / 10, 0.0, s.ptr_weight)
