@@ -25,7 +25,7 @@ class ExposedSubproblem:
         s = pr.settings
         x0 = np.asarray(x0, dtype=float)
         xf = pr.final_state() if xf is None else np.asarray(xf, dtype=float)
-        self._sig_bounds = pr.sigma_bounds(x0, xf)
+        self._sig_bounds, self._schedule = pr.sigma_bounds(x0, xf), pr.thrust_schedule
         start = starting_reference(pr, x0, xf, q0_fixed, reference)
         if isinstance(start, str):
             raise ValueError(start)

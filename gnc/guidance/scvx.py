@@ -49,13 +49,11 @@ from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Sub
                                   TrajectoryBuffer, clarabel_subsolution, make_result)
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
-from gnc.guidance.thrust_schedule import write_thrust_bounds
+from gnc.guidance.thrust_schedule import PROBLEM_SCHEDULE, write_thrust_bounds
 from gnc.guidance.trust import (PTR_RADIUS, TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight,
                                 stationary, stc_weight, trust_metric, virtual_control_weight, write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
-
-
 
 
 class SCvxGuidance(ExposedSubproblem):
@@ -94,7 +92,7 @@ class SCvxGuidance(ExposedSubproblem):
         self._sqrt_mu = np.sqrt(trust_metric(problem.settings, K)[K * NX:-1].reshape(K, NU))
         self._h_pos = np.empty(K)
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
-        self._sig_bounds = (0.0, np.inf)
+        self._sig_bounds, self._schedule = (0.0, np.inf), None   # ... and this solve's ThrustSchedule
         self._traj = [TrajectoryBuffer(K, problem.case.lossless), TrajectoryBuffer(K, problem.case.lossless)]
         self._soc = SecondOrderCorrection(K, problem.case.lossless)     # PTR: its buffers
         self.cax_function = None   # aero-aware guidance (Eq. 31): callable(X) -> c_ax per node
@@ -233,7 +231,7 @@ class SCvxGuidance(ExposedSubproblem):
         Xh = np.divide(X, dx, out=self._Xh)
         Uh = np.divide(U, du, out=self._Uh)
         write_dynamics(data, b, L.pA, L.pBm, L.pBp, L.pS, L.r_dyn, ws.A, ws.Bm, ws.Bp, ws.S, ws.z, dx, du, ds)
-        write_thrust_bounds(pr, X, self._t_lo, b, L)     # Eq. 12 / 18 per node (engine floor, coasts)
+        write_thrust_bounds(pr, X, self._t_lo, b, L, self._schedule)   # Eq. 12 / 18 per node (floor, coasts)
         write_linearisations(data, b, Xh, Uh, L.qn_nodes, L.pQN, L.r_qn, L.pTay, L.r_tay, L.r_gam, self._t_lo)
         # boundary conditions
         init_states = L.init_states
@@ -265,7 +263,7 @@ class SCvxGuidance(ExposedSubproblem):
     # ------------------------------------------------------------------ main loop
     @guarded_solve      # every input validated first; never raises on input (gnc/guidance/validation.py)
     def solve(self, x0: np.ndarray, q0_fixed: bool = False, reference=None, budget_s: float | None = None,
-              xf: np.ndarray | None = None) -> GuidanceResult:
+              xf: np.ndarray | None = None, thrust_schedule=PROBLEM_SCHEDULE) -> GuidanceResult:
         """Run the loop from ``x0`` (physical, 14) to ``xf`` (default the scenario's).
 
         Parameters
@@ -273,6 +271,7 @@ class SCvxGuidance(ExposedSubproblem):
         x0, q0_fixed : current state, and whether its attitude and roll rate are imposed (re-plans)
         reference : ``(X (K,14), U (K,3), sigma)`` warm start (:func:`gnc.guidance.reference.warm_start`), optional
         budget_s, xf : wall-clock budget (default ``time_budget_s``) and target state, optional
+        thrust_schedule : ThrustSchedule or None (Eq. 12's bounds) of this solve only; default the problem's
 
         Returns
         -------
@@ -288,6 +287,7 @@ class SCvxGuidance(ExposedSubproblem):
         if problem_msg:
             return self._result("invalid-input", problem_msg, None, [], t_start, None)
         self._sig_bounds = pr.sigma_bounds(x0, xf)
+        self._schedule = pr.thrust_schedule if thrust_schedule is PROBLEM_SCHEDULE else thrust_schedule
         start = starting_reference(pr, x0, xf, q0_fixed, reference)
         if isinstance(start, str):
             return self._result("invalid-input", start, None, [], t_start, None)
