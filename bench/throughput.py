@@ -4,8 +4,9 @@ included) and Monte Carlo runs per minute on 2 worker processes.
 * :func:`sil_realtime` flies ``rlv sim --deterministic`` (``run_sil`` with ``FswParams.deterministic()``, the
   nominal LosslessTime2 flight to touchdown), by default twice in this process -- the first flight pays
   JIT-cache loading and Clarabel set-ups -- and reports the last, split into guidance (every
-  ``SCvxGuidance.solve``: the initial plan, fall-backs and re-plans), the control task (the scheduler's
-  timer), plant stepping and everything else (scheduling, interfaces, telemetry, the SIL loop).
+  ``SCvxGuidance.solve``: the initial plan, fall-backs and re-plans; their count per guidance request and the
+  SCvx iterations and CPU time of the warm ones), the control task (the scheduler's timer), plant stepping and
+  everything else (scheduling, interfaces, telemetry, the SIL loop).
 * :func:`montecarlo_rate` runs a small closed-loop campaign (``run_campaign``, the default dispersions) on a
   local pool of 2 workers and reports runs / minute of wall time (worker start-up included, as a user sees it)
   and the per-run wall times the workers measured.
@@ -40,6 +41,24 @@ def _timed(cls, name: str):
     return acc, restore
 
 
+def _solve_log(cls):
+    """Wrap ``cls.solve`` to log ``(warm, iterations, CPU s)`` of every call; returns the log and the restore."""
+    log = []
+    orig = cls.solve
+
+    def solve(self, x0, q0_fixed=False, reference=None, *a, **kw):
+        c0 = time.process_time()
+        r = orig(self, x0, q0_fixed, reference, *a, **kw)
+        log.append((reference is not None, int(getattr(r, "iterations", 0)), time.process_time() - c0))
+        return r
+
+    cls.solve = solve
+
+    def restore():
+        cls.solve = orig
+    return log, restore
+
+
 def sil_realtime(flights: int = 2, t_max_s: float = 200.0) -> tuple[dict, object]:
     """The figures of the last of ``flights`` deterministic nominal flights, and its ``SilResult``."""
     from flight_sw.params import load_fsw
@@ -49,6 +68,7 @@ def sil_realtime(flights: int = 2, t_max_s: float = 200.0) -> tuple[dict, object
     out = []
     for i in range(flights):
         plant, r1 = _timed(Plant, "step")
+        log, r3 = _solve_log(SCvxGuidance)
         guid, r2 = _timed(SCvxGuidance, "solve")     # every plan, whichever path of the FSW asked for it
         try:
             c0 = time.process_time()
@@ -59,6 +79,7 @@ def sil_realtime(flights: int = 2, t_max_s: float = 200.0) -> tuple[dict, object
         finally:
             r1()
             r2()
+            r3()
         st = res.fsw.scheduler.stats()
         c = st["tasks"].get("control", {})
         c_wall = float(c.get("mean_s", 0.0)) * int(c.get("runs", 0))
@@ -74,13 +95,18 @@ def sil_realtime(flights: int = 2, t_max_s: float = 200.0) -> tuple[dict, object
                         guidance_cpu_s=guid["cpu"], plant_cpu_s=plant["cpu"],
                         rest_cpu_per_tick_s=(cpu - guid["cpu"] - plant["cpu"]) / ticks,
                         without_guidance_cpu=sim_s / max(cpu - guid["cpu"], 1e-9),
+                        guidance_requests=int(res.summary.get("guidance_requests", 0)),
+                        solves_per_request=guid["n"] / max(int(res.summary.get("guidance_requests", 0)), 1),
+                        warm_iterations=summarize([it for warm, it, _ in log if warm]),
+                        warm_cpu_s=summarize([c for warm, _, c in log if warm]),
                         ended_by=res.summary.get("ended_by"), case=res.summary.get("case"),
                         landed=res.summary.get("ended_by") == "touchdown"))
     last = out[-1]
     return dict(value=last["realtime_factor"], unit="sim s / wall s", flights=out, **{k: last[k] for k in (
         "sim_s", "wall_s", "cpu_s", "realtime_factor_cpu", "guidance_wall_s", "guidance_runs", "control_wall_s", "plant_wall_s", "other_wall_s",
         "other_per_tick_s", "without_guidance", "ended_by", "case", "ticks", "guidance_cpu_s", "plant_cpu_s",
-        "rest_cpu_per_tick_s", "without_guidance_cpu")}), res
+        "rest_cpu_per_tick_s", "without_guidance_cpu", "guidance_requests", "solves_per_request", "warm_iterations",
+        "warm_cpu_s")}), res
 
 
 def montecarlo_rate(runs: int = 4, workers: int = 2, seed: int = 1) -> dict:

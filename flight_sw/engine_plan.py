@@ -18,9 +18,9 @@ software):
   in them) and, while lit, the single burn are solved warm from the relaxed plan, and the better one by the
   case's own cost (ties within ``COST_TIE``: the higher final mass) is the plan.  When the relaxed plan is
   already lit at the floor or above on every node, it is the single burn's plan as it is (one solve).
-* **the engine unchanged since the last search** (lit or off, and the coasts left: :func:`engine_signature`):
-  one solve, warm from the active plan, with the windows that plan flies (:meth:`active_schedule`: its
-  below-floor runs the engine can still fly); only if it does not converge, the search above.
+* **the engine unchanged since the last search** (lit or off, and the coasts left: :func:`engine_signature`),
+  with ``REUSE_WINDOWS`` (off by default, see there): one solve, warm from the active plan, with the coasts
+  that plan flies (:meth:`active_schedule`); only if it does not converge, the search above.
 
 Each schedule is passed to its solve (``SCvxGuidance.solve(thrust_schedule=)``): the shared problem is never
 modified.  The chosen one rides on the result (``result.thrust_schedule``: the plan store's acceptance checks
@@ -61,16 +61,15 @@ HOLD_BAND = 0.05
 COAST_LENGTH_MARGIN = 1.1
 #: a relaxed plan whose thrust is within this fraction of the floor on every node is flown lit throughout as is
 FLOOR_TOL = 1.0e-3
-#: requests answered with the active plan's windows (one solve) between two searches of the windows (3 solves):
-#: the kept windows cannot move their switching times, the search can (KEEP_MAX = inf: worse plans, measured)
-KEEP_MAX = 0
-#: the relaxed plan lit at the floor or above everywhere is the single burn's plan (no second solve)
-RELAXED_AS_SINGLE_BURN = False
-#: warm starts brought within the schedule's upper thrust bounds too (coasts, hold band), not only its floor
-PROJECT_REFERENCE = False
-#: a node of the active plan within this fraction above the floor is "at the floor" (the floor binds there; the
-#: lossless relaxation leaves |T| up to ~0.3 % under Gamma = floor): EngineAwareGuidance.active_schedule
-FLOOR_BIND_TOL = 1.0e-2
+#: re-plan in one solve with the active plan's coasts while the engine's state is unchanged (else: search every
+#: request).  Off: measured on the deterministic flights it cut the nominal's SCvx solves 22 -> 10 and Monte
+#: Carlo CPU per run by ~40 %, landings kept (all 4 Fig. 7 flights, 3 dispersed runs), but the nominal then never
+#: searches again from its first single-burn plan: it flies one burn (1 ignition, m_f 7502 vs 7471 kg) with the
+#: engine 6.5 s at its floor above the plan, and test_failed_relight_... loses its relight (commit body).
+REUSE_WINDOWS = False
+#: a node of the active plan is one of its coasts when its thrust is under this fraction of the floor (a coast
+#: flies T ~ 0; a node at the floor may sit ~0.3 % under it, the lossless gap): EngineAwareGuidance.active_schedule
+COAST_DETECT = 0.5
 
 
 def held_nodes(hold_s: float, sigma_s: float, K: int) -> int:
@@ -128,20 +127,17 @@ def choose_windows(T_n, floor_n, sigma_s: float, engine, k_held: int) -> list[tu
 
 
 def lifted_reference(problem, reference, schedule: ThrustSchedule):
-    """The warm start ``(X, U, sigma)`` with the thrust magnitude of every node brought within the schedule's
-    bounds (:meth:`ThrustSchedule.floor_n` .. :meth:`ThrustSchedule.ceiling_n`: the floor on lit nodes, the
-    coast's ``T ~ 0``, the hold band) along its own direction (along ``+x_B`` where it is nearly zero).
-
-    Eq. 18 is linearised about the reference's thrust direction, which a coast's ``T ~ 0`` does not define; and
-    a reference outside the thrust bounds is a subproblem its trust region may not be able to leave (a small
-    warm radius: infeasible)."""
+    """The warm start ``(X, U, sigma)`` with the thrust of its lit nodes raised to the floor along its own
+    direction (along ``+x_B`` where it is nearly zero): Eq. 18 is linearised about the reference's thrust
+    direction, which a coast's ``T ~ 0`` does not define.  (Also lowering the thrust of nodes over the
+    schedule's upper bounds -- coasts, the hold band -- made the replayed warm subproblems feasible at small
+    trust radii but the closed-loop flights worse: SCVxTime2 landed 16 m off; not done.)"""
     X, U, sigma = np.array(reference[0], dtype=float), np.array(reference[1], dtype=float), float(reference[2])
     floor = schedule.floor_n(problem, X)
-    ceiling = schedule.ceiling_n(problem, X) if PROJECT_REFERENCE else np.full(len(floor), np.inf)
     n = np.linalg.norm(U, axis=1)
-    for k in np.flatnonzero((n < floor) | (n > ceiling)):
-        d = U[k] / n[k] if n[k] > 1e-2 * max(floor[k], 1.0) and U[k, 0] > 0.0 else np.array([1.0, 0.0, 0.0])
-        U[k] = min(max(n[k], floor[k]), ceiling[k]) * d
+    for k in np.flatnonzero((schedule.lit > 0) & (n < floor)):
+        d = U[k] / n[k] if n[k] > 1e-2 * floor[k] and U[k, 0] > 0.0 else np.array([1.0, 0.0, 0.0])
+        U[k] = floor[k] * d
     return X, U, sigma
 
 
@@ -154,7 +150,6 @@ class EngineAwareGuidance:
         self.last_choice: dict = {}
         self._band = None             # (nodes, previous plan's |T|) kept by this request's schedules
         self._explored = None         # engine_signature of the last request that searched the windows
-        self._kept = 0                # requests answered with the active plan's windows since that search
 
     @property
     def problem(self):
@@ -192,13 +187,12 @@ class EngineAwareGuidance:
                                {"rule": "lit, no relight left: the floor on every node"})
         sigma0 = float(reference[2]) if reference is not None else pr.scenario.tof_guess_s
         k0 = held_nodes(st.hold_s, sigma0, K)
-        if reference is not None and engine_signature(st) == self._explored and self._kept < KEEP_MAX:
+        if REUSE_WINDOWS and reference is not None and engine_signature(st) == self._explored:
             kept = self._solve(self.active_schedule(reference, k0), x0, q0_fixed, reference, budget_s, kw,
                                {"rule": "engine unchanged: the active plan's windows kept"})
             if _usable(kept):
-                self._kept += 1
                 return kept
-        self._explored, self._kept = None, 0
+        self._explored = None
         relaxed = self._held(K, k0, st.lit)
         r1 = self._solve(relaxed, x0, q0_fixed, reference, budget_s, kw, {})
         if not _usable(r1):
@@ -209,7 +203,7 @@ class EngineAwareGuidance:
         floor1 = ThrustSchedule.lit_throughout(K).floor_n(pr, r1.X)
         windows = choose_windows(T1, floor1, r1.sigma_s, st, k1)
         info = {"rule": "lit, coast allowed" if st.lit else "off: coast, then relight"}
-        if RELAXED_AS_SINGLE_BURN and st.lit and not windows and bool(np.all(T1 >= floor1 * (1.0 - FLOOR_TOL))):
+        if st.lit and not windows and bool(np.all(T1 >= floor1 * (1.0 - FLOOR_TOL))):
             # the relaxation's optimum is lit at or above the floor everywhere: it is the single burn's too
             info["chosen"] = ThrustSchedule.lit_throughout(K).describe() + " (the relaxed plan)"
             return self._tag(r1, ThrustSchedule.lit_throughout(K), info)
@@ -235,17 +229,17 @@ class EngineAwareGuidance:
         return self._tag(best[1], best[2], info)
 
     def active_schedule(self, reference, k_held: int) -> ThrustSchedule:
-        """The schedule of the warm start (the active plan, shifted): its runs of nodes at or below the floor
-        (within ``FLOOR_BIND_TOL``) that the engine can fly as coasts (:func:`choose_windows`), lit elsewhere.
+        """The schedule of the warm start (the active plan, shifted onto the new nodes): its coasts (thrust
+        under ``COAST_DETECT`` times the floor) that the engine can still fly (:func:`choose_windows`), lit
+        elsewhere -- the previous request's choice, re-used without the search's relaxed and candidate solves.
 
-        A coast of the active plan is such a run; so is a run where its floor binds -- there the floor's
-        multiplier is positive, i.e. the relaxed plan would go below the floor: the windows the search of
-        :meth:`_plan` would find, without its two extra solves."""
+        (Runs where the active plan's floor binds are *not* taken as coasts: measured on the Monte Carlo
+        dispersions, that guess gave re-plans rejected as regressions and a 100 m miss.)"""
         pr, st = self.problem, self.engine
         X, U, sigma = np.asarray(reference[0], float), np.asarray(reference[1], float), float(reference[2])
         K = pr.K
-        floor = ThrustSchedule.lit_throughout(K).floor_n(pr, X) * (1.0 + FLOOR_BIND_TOL)
-        windows = choose_windows(np.linalg.norm(U, axis=1), floor, sigma, st, k_held)
+        floor = ThrustSchedule.lit_throughout(K).floor_n(pr, X)
+        windows = choose_windows(np.linalg.norm(U, axis=1) / COAST_DETECT, floor, sigma, st, k_held)
         return ThrustSchedule.burns_and_coasts(K, windows) if windows else ThrustSchedule.lit_throughout(K)
 
     # ------------------------------------------------------------------ helpers

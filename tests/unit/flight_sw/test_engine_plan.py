@@ -228,10 +228,11 @@ def test_a_replan_much_worse_than_the_active_plan_is_a_regression_the_worker_rej
 
 def test_an_unchanged_engine_re_plans_in_one_solve_with_the_active_plan_s_windows(monkeypatch):
     """After a search, the next request with the same engine state (lit, the same coasts left) is one solve,
-    warm from the active plan, on the windows that plan flies: its coasts and the runs where its floor binds;
-    a change of the engine's state (a coast used up, the engine off) searches again."""
+    warm from the active plan, on the coasts that plan flies (a run merely at the floor is not one); a change
+    of the engine's state (here: a coast more allowed) searches again."""
     import flight_sw.engine_plan as ep
-    monkeypatch.setattr(ep, "KEEP_MAX", 1)
+    from gnc.guidance.thrust_schedule import ThrustSchedule
+    monkeypatch.setattr(ep, "REUSE_WINDOWS", True)
     inner = _RecordingSolver()
     g = EngineAwareGuidance(inner)
     x0, _ = inner.problem.initial_state()
@@ -239,30 +240,24 @@ def test_an_unchanged_engine_re_plans_in_one_solve_with_the_active_plan_s_window
     g.solve(x0, True)
     assert len(inner.seen) == 3                                    # the search: relaxed + two candidates
     X = np.repeat(x0[None], K, axis=0)
-    from gnc.guidance.thrust_schedule import ThrustSchedule
     fl = ThrustSchedule.lit_throughout(K).floor_n(inner.problem, X)
     U = np.zeros((K, 3))
     U[:, 0] = 3.0 * fl
-    U[8:14, 0] = 0.997 * fl[8:14]                                  # at the floor (lossless gap): the floor binds
-    U[20:25, 0] = 0.0                                              # a coast of the active plan
-    r = g.solve(x0, True, reference=(X, U, 58.0))
-    assert len(inner.seen) == 4 and inner.problem.thrust_schedule is None
-    lit, coast, *_ = inner.seen[3]
-    assert r.engine_plan["rule"].startswith("engine unchanged")
-    assert r.thrust_schedule.windows == [(20, 25)]                 # one coast left: the larger saving (the coast)
-    assert np.flatnonzero(coast).tolist() == list(range(20, 25))
-    g.engine = _state(lit=True, coasts=2, hold=0.0)                # two coasts: both windows
+    U[8:14, 0] = 0.997 * fl[8:14]                                  # at the floor (lossless gap): lit
+    U[20:25, 0] = 1e-3 * fl[20:25]                                 # a coast of the active plan
+    for n_seen in (4, 5):                                          # every request while the engine is unchanged
+        r = g.solve(x0, True, reference=(X, U, 58.0))
+        assert len(inner.seen) == n_seen and inner.problem.thrust_schedule is None
+        assert r.engine_plan["rule"].startswith("engine unchanged")
+        assert r.thrust_schedule.windows == [(20, 25)]
+        assert np.flatnonzero(inner.seen[-1][1]).tolist() == list(range(20, 25))
+    g.engine = _state(lit=True, coasts=2, hold=0.0)
     g.solve(x0, True, reference=(X, U, 58.0))
-    assert len(inner.seen) == 7                                    # another engine state: searched again
-    g.solve(x0, True, reference=(X, U, 58.0))
-    assert len(inner.seen) == 8 and np.flatnonzero(inner.seen[7][1]).tolist() == [*range(8, 14), *range(20, 25)]
-    g.solve(x0, True, reference=(X, U, 58.0))                      # KEEP_MAX kept requests: the next one searches
-    assert len(inner.seen) == 11
+    assert len(inner.seen) == 8                                    # another engine state: searched again
 
 
-def test_a_relaxed_plan_lit_above_the_floor_everywhere_is_the_single_burn_in_one_solve(monkeypatch):
-    import flight_sw.engine_plan as ep
-    monkeypatch.setattr(ep, "RELAXED_AS_SINGLE_BURN", True)
+def test_a_relaxed_plan_lit_above_the_floor_everywhere_is_the_single_burn_in_one_solve():
+    """The relaxation's optimum is feasible for the single burn, hence its optimum: no second solve."""
     inner = _RecordingSolver()
 
     def lit_plan(x0, q0_fixed=False, reference=None, budget_s=None, thrust_schedule="problem"):
