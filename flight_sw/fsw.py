@@ -218,8 +218,12 @@ class FlightSoftware:
         task = self.scheduler.tasks[0]
         if task.last_s > task.budget_s:
             self.faults["control-overrun"] += 1
-        if self.terminal_plans.due and self._have_good and self._bad_run == 0:
-            self.events.extend(filter(None, [self.terminal_plans.run_due(self._good)]))   # off the control task
+        tp = self.terminal_plans
+        if tp.due and self._have_good and self._bad_run == 0:
+            self.events.extend(filter(None, [tp.run_due(self._good)]))   # off the control task
+        if tp.events:                         # the terminal plan's records of the control tick
+            self.events.extend(tp.events)
+            tp.events.clear()
         if self.fallback.due and self._have_good and self._bad_run == 0:
             try:                              # off the control task, like a guidance solve
                 ev = self.fallback.run_due(self._good, self.controller.ref)

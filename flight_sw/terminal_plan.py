@@ -13,7 +13,24 @@ is the minimum-propellant landing within the terminal phase's own limits (thrust
 reachable and close to the plan's propellant; the minimum-landing-error objective (Blackmore et al. 2010) makes
 it the nearest reachable point when physics puts the pad out of reach -- proven by the solve, reason recorded.
 
-A failed solve keeps the previous plan (or none: the law flies); the solve runs off the control tick.
+**Which hand-overs fly the plan** (:class:`TerminalPlans`; tests/unit/flight_sw/test_terminal_plan.py): only the
+forced one (the plan reached ``altitude_min_m``) from a state the law cannot land from, and only when the first
+plan is *followable*: it was made within the terminal phase's margin share ``terminal.thrust_fraction`` of T_max.
+The share is the law's own landability budget; the rest of T_max is the tracking margin the attitude and
+trajectory loops fly the plan with.  A hand-over from which the plan exists only at 0.9 or 1.0 of T_max
+(:attr:`TerminalPlans.SHARES`) is one the vehicle can follow only if it never errs: the Fig. 9 tables-aero
+flight (506 m, 300 m off, -208 m/s) had such a plan -- full-share braking tilted 30 deg at 25 kPa, AoA to
+50 deg -- left it hovering 75 m up beside its plan, tilted past 60 deg and lost control; the law alone lands
+it soft.  A refused plan is recorded (``terminal-plan-refused``) and the law flies, as from any other
+hand-over.
+
+**A plan that diverges hands back to the law** (``terminal-plan-abandoned``), its burn lit: when the body tilts
+beyond the plan's cone by more than the gimbal range plus :attr:`TerminalPlans.TILT_SLACK_DEG` (no thrust
+direction the plan asks for is then within reach of the engine), or when a re-plan from the flown state is
+refused (the vehicle has left the states the plan can be re-made from: it climbs, or no landing exists within
+T_max) -- the old plan would otherwise be flown open loop from a state it was not made for.
+
+A failed first solve leaves no plan (the law flies); the solve runs off the control tick.
 """
 from __future__ import annotations
 
@@ -23,7 +40,7 @@ import time
 import numpy as np
 
 from flight_sw.fallback import LcvxPlanner
-from gnc.control.layout import S_R, S_T, S_X, S_X_END
+from gnc.control.layout import S_Q, S_R, S_T, S_X, S_X_END
 
 __all__ = ["TerminalLcvx", "TerminalPlans"]
 
@@ -89,6 +106,9 @@ class TerminalPlans:
     FORCED_MARGIN_M = 10.0
     REPLAN_S = 1.0            # re-planned at this period from the current state (feedback on the plan)
     SWITCH_ALTITUDE_M = TerminalLcvx.GATE_ALTITUDE_M   # the law, also if the plan is late at its gate
+    #: diverged: the body tilted beyond TILT_MAX_DEG + gimbal limit + this (module docstring; envelope point 17
+    #: flew its 30 deg plan with the body at up to 38 deg, the Fig. 9 plan diverged through 44 to 63 deg)
+    TILT_SLACK_DEG = 5.0
 
     def __init__(self, problem, capacity: int, terminal, clock=time.perf_counter):
         self.planner = TerminalLcvx(problem, capacity, terminal, clock)
@@ -100,6 +120,11 @@ class TerminalPlans:
         self.handed_to_law = False
         self.out_of_reach = ""
         self.use_plan: bool | None = None    # the plan only from a hand-over state the law cannot land from
+        self.refused = ""                    # why the first plan was not flown (the gate), or ""
+        self.abandoned = ""                  # why a flown plan was handed back to the law, or ""
+        self.events: list[dict] = []         # records of the control tick, drained by the flight software
+        self._cos_diverged = 0.0             # cos of the diverged body tilt (set at the hand-over)
+        self._law_lit = False
 
     def tick(self, t: float, s: np.ndarray, ctl) -> np.ndarray:
         """One terminal-phase control tick on the sample ``s``: the plan (asking for the next re-plan when due)
@@ -108,12 +133,17 @@ class TerminalPlans:
         if self.use_plan is None:             # decided once, at the hand-over: only a forced one (the plan
             forced = s[S_R] <= ctl.control.terminal.altitude_min_m + self.FORCED_MARGIN_M   # reached the floor)
             self.use_plan = bool(self.enabled and forced and not ctl.terminal_landable(s))
+            self._cos_diverged = math.cos(math.radians(min(
+                TerminalLcvx.TILT_MAX_DEG + ctl.control.allocation.gimbal_limit_deg + self.TILT_SLACK_DEG, 90.0)))
         if not self.use_plan:
             return ctl.tick_terminal(s)
+        if self.flown and not self.handed_to_law and self._body_up(s) < self._cos_diverged:
+            self._abandon(t, f"body tilt {math.degrees(math.acos(max(-1.0, min(1.0, self._body_up(s))))):.0f} deg "
+                             f"beyond the plan's {TerminalLcvx.TILT_MAX_DEG:.0f} deg cone + gimbal + slack")
         if not self.handed_to_law and t >= self.next_s:
             self.due, self.next_s = True, t + self.REPLAN_S
-        if lc.has_plan and t <= lc.table.t_end_s and s[S_R] > self.SWITCH_ALTITUDE_M and not ctl.off_pad \
-                and lc.reachable:
+        if not self.handed_to_law and lc.has_plan and t <= lc.table.t_end_s and s[S_R] > self.SWITCH_ALTITUDE_M \
+                and not ctl.off_pad and lc.reachable:
             if not self.flown:
                 ctl.seed_prefilter(s)
                 self.flown = True
@@ -121,10 +151,29 @@ class TerminalPlans:
             ctl.fins = True
             return ctl.tick_plan(s, lc.table)
         if self.flown and not self.handed_to_law:
-            self.handed_to_law = True         # the law takes over with its burn lit (no coast this low)
-            self.due = False
-            ctl.terminal_ignited = True
+            self._hand_to_law()
+        if self.handed_to_law and not self._law_lit:
+            self._law_lit = True
+            ctl.terminal_ignited = True       # the law takes over with its burn lit (no coast this low)
         return ctl.tick_terminal(s)
+
+    @staticmethod
+    def _body_up(s: np.ndarray) -> float:
+        """cos of the body tilt: the vertical component of x_B (``q_BI`` scalar-last, :mod:`gnc.frames`)."""
+        q1, q2, q3 = s[S_Q], s[S_Q + 1], s[S_Q + 2]
+        return 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+
+    def _hand_to_law(self) -> None:
+        self.handed_to_law = True
+        self.due = False
+
+    def _abandon(self, t: float, why: str) -> None:
+        """A flown plan diverged: the law from this tick on (module docstring), the reason recorded."""
+        if self.handed_to_law:
+            return
+        self._hand_to_law()
+        self.abandoned = why
+        self.events.append({"t_s": float(t), "event": "terminal-plan-abandoned", "message": why})
 
     def run_due(self, s: np.ndarray) -> dict | None:
         """The due re-plan from the last good sample ``s``; an event record or None."""
@@ -137,10 +186,20 @@ class TerminalPlans:
             ok = lc.plan(float(s[S_T]), s[S_X:S_X_END], "landing-error")
             if ok:
                 break
+        t = float(s[S_T])
+        if not self.flown and ok and share > self.SHARES[0]:
+            # the gate (module docstring): no plan within the margin share -> not followable, the law flies
+            self.use_plan = False
+            self.refused = (f"not followable: the plan needs {share:.2f} of T_max, no plan within the margin "
+                            f"share {self.SHARES[0]:.2f}")
+            lc.table.clear()
+            return {"t_s": t, "event": "terminal-plan-refused", "message": self.refused}
+        if not ok and self.flown:
+            self._abandon(t, f"re-plan refused: {lc.last_message}")
+            return None
         if ok and lc.reachable is False and not self.out_of_reach:
             self.out_of_reach = (f"pad out of reach (terminal LCvx plan): nearest reachable point "
                                  f"{np.hypot(*lc.site_yz_m):.0f} m from the pad")
         if ok and self.flown:
             return None
-        return {"t_s": float(s[S_T]), "event": "terminal-plan" if ok else "terminal-plan-failed",
-                "message": lc.last_message}
+        return {"t_s": t, "event": "terminal-plan" if ok else "terminal-plan-failed", "message": lc.last_message}

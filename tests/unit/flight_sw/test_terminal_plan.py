@@ -1,5 +1,7 @@
 """The terminal phase's own LCvx plan (flight_sw.terminal_plan): from a hand-over state the closed-form law cannot
-land from, a plan within the terminal phase's limits to a gate above the pad; from a landable one, the law."""
+land from, a plan within the terminal phase's limits to a gate above the pad; from a landable one, the law; from
+one whose plan exists only beyond the margin share (not followable), the law; a flown plan that diverges (body
+tilt, refused re-plan) hands back to the law."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -14,9 +16,12 @@ from gnc.guidance.cases import get_case
 from gnc.guidance.problem import GuidanceProblem
 from gnc.models.dynamics import I_M, I_Q, I_R, I_V
 
-TERM = load_control().terminal
+CONTROL = load_control()
+TERM = CONTROL.terminal
 # envelope point 3 at its forced hand-over (500 m): -200 m/s, 92 m short of the pad sliding 48 m/s towards it
 HANDOVER = (8801.0, (499.0, -7.3, -92.0), (-200.4, 3.9, 47.7))
+# the Fig. 9 (tables aero) forced hand-over: 300 m off, -207 m/s; the plan flown from it lost control at 83.7 s
+FIG9_HANDOVER = (9140.8, (498.4, 141.8, 270.9), (-206.8, -4.2, 17.6))
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +63,7 @@ class _Ctl:
         self.landable, self.calls, self.off_pad, self.fins = landable, [], False, False
         self.site_yz_m = np.zeros(2)
         self.terminal_ignited = False
-        self.control = SimpleNamespace(terminal=TERM)
+        self.control = SimpleNamespace(terminal=TERM, allocation=CONTROL.allocation)
 
     def terminal_landable(self, s):
         return self.landable
@@ -113,3 +118,68 @@ def test_an_unlandable_handover_flies_the_plan_then_the_law_with_its_burn_lit(pr
     assert ctl.calls[-1] == "law" and ctl.terminal_ignited and not tp.due
     tp.tick(48.0, low, ctl)                    # ... for good: no re-plan asked for once handed to the law
     assert ctl.calls[-1] == "law" and not tp.due
+
+
+def test_a_handover_whose_plan_needs_more_than_the_margin_share_is_refused_and_flown_by_the_law(problem):
+    tp, ctl = TerminalPlans(problem, 64, TERM), _Ctl(landable=False)
+    m, r, v = FIG9_HANDOVER
+    s = _sample(72.04, m, r, v)
+    tp.tick(72.04, s, ctl)
+    assert tp.use_plan and tp.due
+    ev = tp.run_due(s)
+    # a plan exists, but only beyond the law's share of T_max: no tracking margin left to follow it
+    assert tp.planner.thrust_fraction > TERM.thrust_fraction
+    assert ev["event"] == "terminal-plan-refused" and "margin share" in ev["message"], ev
+    assert tp.use_plan is False and not tp.planner.has_plan
+    for k in range(3):
+        tp.tick(72.05 + k, s, ctl)
+        assert not tp.due
+    assert ctl.calls == ["law"] * 4 and not tp.flown
+
+
+def test_a_handover_whose_plan_fits_the_margin_share_is_accepted(problem):
+    tp, ctl = TerminalPlans(problem, 64, TERM), _Ctl(landable=False)
+    s = _sample(45.6, *HANDOVER)
+    tp.tick(45.6, s, ctl)
+    assert tp.run_due(s)["event"] == "terminal-plan"
+    assert tp.planner.thrust_fraction == TERM.thrust_fraction and not tp.refused
+    tp.tick(45.61, s, ctl)
+    assert ctl.calls[-1] == "plan" and tp.use_plan
+
+
+def _flying(problem):
+    tp, ctl = TerminalPlans(problem, 64, TERM), _Ctl(landable=False)
+    s = _sample(45.6, *HANDOVER)
+    tp.tick(45.6, s, ctl)
+    tp.run_due(s)
+    tp.tick(45.61, s, ctl)
+    assert ctl.calls[-1] == "plan"
+    return tp, ctl
+
+
+def test_a_flown_plan_whose_body_tilts_beyond_its_cone_hands_back_to_the_law_with_its_burn_lit(problem):
+    tp, ctl = _flying(problem)
+    m, r, v = HANDOVER
+    limit = TerminalLcvx.TILT_MAX_DEG + CONTROL.allocation.gimbal_limit_deg + TerminalPlans.TILT_SLACK_DEG
+    s = _sample(45.7, m, r, v)
+    for tilt_deg, flown_by in ((limit - 2.0, "plan"), (limit + 2.0, "law")):
+        half = np.radians(tilt_deg) / 2.0
+        s[8:12] = (0.0, 0.0, np.sin(half), np.cos(half))        # x_B tilted about z_I by tilt_deg
+        tp.tick(45.7, s, ctl)
+        assert ctl.calls[-1] == flown_by, tilt_deg
+    assert ctl.terminal_ignited and tp.abandoned.startswith("body tilt")
+    assert [e["event"] for e in tp.events] == ["terminal-plan-abandoned"]
+    s[8:12] = (0.0, 0.0, 0.0, 1.0)                            # upright again: still the law, no re-plan
+    tp.tick(47.0, s, ctl)
+    assert ctl.calls[-1] == "law" and not tp.due
+
+
+def test_a_refused_re_plan_of_a_flown_plan_hands_back_to_the_law(problem):
+    tp, ctl = _flying(problem)
+    m, r, v = HANDOVER
+    climbing = _sample(46.6, m, (75.0, 200.0, 0.0), (3.0, -40.0, 0.0))   # stopped high beside its plan
+    tp.tick(46.6, climbing, ctl)
+    assert tp.due
+    assert tp.run_due(climbing) is None and tp.abandoned.startswith("re-plan refused")
+    tp.tick(46.61, climbing, ctl)
+    assert ctl.calls[-1] == "law" and ctl.terminal_ignited and not tp.due
