@@ -266,6 +266,7 @@ def run_sil(cfg: SilConfig | None = None, clock=time.perf_counter) -> SilResult:
         "engine_ignitions": ps["engine_ignitions"],          # the truth engine's attempts, the lit start included
         "engine_failed_starts": ps["engine_failed_starts"],
         "engine_refused": ps["engine_refused"],
+        "fsw_engine_ignitions": fs["engine"]["ignitions"],   # the flight software's own count of the same
         "lcvx_plans": fs["lcvx"]["accepted"],
         "flying": fs["lcvx"]["flying"],
         "wall_time_s": time.perf_counter() - wall0,

@@ -120,6 +120,8 @@ def test_the_engine_flies_the_plans(flight, nominal_flight):
         s = minimum_time_flight(flight)
         held = s["floor_above_plan_s"]
     assert 1 <= s["engine_ignitions"] <= 3 and sum(s["engine_refused"].values()) == 0
+    # the flight software counts the ignitions the truth engine saw (it never asks for one it has not got)
+    assert s["fsw_engine_ignitions"] == s["engine_ignitions"]
     assert held <= FLOOR_ABOVE_PLAN_MAX_S
 
 

@@ -1,5 +1,7 @@
-"""Closed loop with the real engine (issue 13): at most 3 ignitions, never a refused command, a failed relight
-seen and retried, the 3-DoF fallback when every 6-DoF plan is refused, and safe mode as a defined landing."""
+"""Closed loop with the real engine (issue 13): a failed relight seen and retried, the 3-DoF fallback when every
+6-DoF plan is refused, and safe mode as a defined landing.  The nominal flight's ignitions (at most 3, never a
+refused command, the flight software's count agreeing with the truth engine's) are asserted on the nominal
+flight of tests/integration/test_closed_loop.py, flown once there."""
 from __future__ import annotations
 
 import dataclasses
@@ -25,15 +27,6 @@ def _climb_after(res, t0):
     tr, cols = res.truth, list(res.truth_columns)
     t, vx = tr[:, cols.index("t_s")], tr[:, cols.index("v_x_m_s")]
     return float(np.max(vx[t >= t0]))
-
-
-def test_nominal_flight_lands_with_at_most_three_ignitions():
-    res = run_sil(SilConfig(fsw=load_fsw().deterministic()))
-    s = res.summary
-    assert s["ended_by"] == "touchdown" and s["final_mode"] == "touchdown", s["end_reason"]
-    assert s["lateral_error_m"] <= 10.0 and s["final_speed_m_s"] <= 2.0
-    ps = _engine_ok(res)
-    assert s["engine_ignitions"] == ps["engine_ignitions"]
 
 
 def test_failed_relight_is_seen_in_the_mass_and_retried_with_the_reserve():

@@ -18,7 +18,10 @@ PHYSICS = ("event", "final_mass_kg", "lateral_error_m", "final_speed_m_s", "t_fi
 
 
 def test_closed_loop_campaign_and_refly(tmp_path, monkeypatch):
-    spec = C.CampaignSpec(runs=2, seed=7, run_function="closed_loop", timeout_s=300.0)
+    # 20 s of each flight (the first plan and one re-plan): the campaign's plumbing -- dispersed truth,
+    # journal, exact re-fly -- not the landing, which `rlv montecarlo` measures (three 50 s flights before)
+    spec = C.CampaignSpec(runs=2, seed=7, case="LosslessTime2;t_max_s=20", run_function="closed_loop",
+                          timeout_s=300.0)
     res = C.run_campaign(spec, tmp_path, executor=SerialExecutor(), progress=None, plots=False)
     rows = res.rows
     assert [r["status"] for r in rows] == ["ok", "ok"], [r["failure"] for r in rows]
@@ -29,7 +32,7 @@ def test_closed_loop_campaign_and_refly(tmp_path, monkeypatch):
     run = C.load_campaign_run(tmp_path, 1)
     assert all(rows[1][k] == v for k, v in run.inputs.flat().items())
     # the re-fly is flown once: the command line below re-draws the run from the folder and must ask for the
-    # very same inputs, which then get the flight already flown (a 50 s flight saved; a miss would fly again
+    # very same inputs, which then get the flight already flown (a flight saved; a miss would fly again
     # and fail the hit count)
     from ground_sim.montecarlo import runners
     real, flown, hits = runners.fly_closed_loop, {}, []
