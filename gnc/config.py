@@ -222,6 +222,15 @@ class Guidance:
     sigma_min_s: float = 5.0
     sigma_max_s: float = 300.0
     tol_virtual_stall: float = 1e-4
+    # The paper loop's warm re-plans (a reference given; cold solves never): the radius shrinks from the step the
+    # candidate took, by the quadratic model-error estimate, grows only when it bound the step
+    # (gnc.guidance.trust.next_radius); a subproblem infeasible at a shrunk radius is re-solved at a radius
+    # between it and the last one that solved; the ratio test rejects under rho_reject_warm; the stall at the
+    # minimum radius (tol_virtual_stall) applies at trust_radius_min_warm (0: trust_radius_min).  Off: the
+    # Table 1 behaviour (tests/unit/gnc/guidance/test_warm_replan.py)
+    warm_radius_from_step: bool = False
+    trust_radius_min_warm: float = 0.0
+    rho_reject_warm: float = 0.0
     # SCP algorithm (gnc.guidance.scvx, .trust): "ptr" (quadratic trust region, Reynolds, Malyuta et al. 2022)
     # or "paper" (Eqs. 19-21, the ratio-tested hard radius; the shipped default, see guidance.toml)
     algorithm: str = "paper"
@@ -279,6 +288,9 @@ class Guidance:
                  "trust radii: need 0 < min <= init <= max")
         require(self.trust_radius_min <= self.trust_radius_warm <= self.trust_radius_max,
                  "trust_radius_warm: need min <= warm <= max")
+        require(0.0 <= self.trust_radius_min_warm <= self.trust_radius_warm,
+                "trust_radius_min_warm: need 0 <= min_warm <= trust_radius_warm")
+        require(self.rho_reject_warm <= self.rho_shrink, "rho_reject_warm: need rho_reject_warm <= rho_shrink")
         require(self.rho_reject <= self.rho_shrink < self.rho_grow <= 1.0,
                  "ratio thresholds: need rho_reject <= rho_shrink < rho_grow <= 1")
         require(0 < self.sigma_min_s < self.sigma_max_s, "sigma bounds: need 0 < sigma_min_s < sigma_max_s")

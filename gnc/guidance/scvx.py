@@ -298,6 +298,13 @@ class SCvxGuidance(ExposedSubproblem):
         L = inst.layout
         ptr = self.algorithm == "ptr"
         paper = self.algorithm == "paper"
+        # the paper loop's warm re-plan rules (Guidance.warm_radius_from_step; cold solves keep Table 1's)
+        warm_rules = paper and reference is not None and s.warm_radius_from_step
+        r_min = s.trust_radius_min_warm if warm_rules and s.trust_radius_min_warm > 0 else s.trust_radius_min
+        rho_reject = s.rho_reject_warm if warm_rules else s.rho_reject
+        # warm rules: the radius of the last subproblem that solved, the largest one found infeasible about the
+        # current reference (0: none)
+        r_solved, r_infeasible = np.inf, 0.0
         ws_ref, ws_cand = self._ws
         if self.cax_function is not None:
             self.cax[:] = self.cax_function(X)
@@ -352,6 +359,12 @@ class SCvxGuidance(ExposedSubproblem):
                 nan = float("nan")
                 history.append(IterationRecord(it, nan, nan, nan, nan, False, nan, nan, nan, radius, sigma, sstat,
                                                sub.iterations, t_disc, t_asm, t_sol, sub.solve_time_s))
+                if warm_rules and "Infeasible" in sstat and radius < 0.5 * r_solved < np.inf:
+                    # the hard rows (thrust schedule, hold band) lie farther from the reference than the shrunk
+                    # radius reaches: bisect (geometrically) towards the last radius that solved
+                    r_infeasible = max(r_infeasible, radius)
+                    radius = float(np.sqrt(radius * r_solved))
+                    continue
                 if "MaxTime" in sstat:
                     status, msg = "budget-exceeded", "wall-clock budget used up inside the solver"
                 else:
@@ -385,7 +398,7 @@ class SCvxGuidance(ExposedSubproblem):
             if ptr:
                 accepted, fidelity = accept_ptr(s, dmax, nu_norm, step, d_ref)
             else:
-                fidelity, accepted = rho, bool(rho >= s.rho_reject)
+                fidelity, accepted = rho, bool(rho >= rho_reject)
             history.append(IterationRecord(it, cost_c, J_c, L_c, rho, accepted, nu_norm, dmax, step, radius,
                                            sig_c, sstat, sub.iterations, t_disc + t_disc_c, t_asm, t_sol,
                                            sub.solve_time_s, self._stc_violation(self._stc_h_cand)))
@@ -398,7 +411,12 @@ class SCvxGuidance(ExposedSubproblem):
                 if accepted:
                     self._dz_prev[:] = self._dz
             else:
-                radius = next_radius(s, radius, rho, accepted)
+                r_solved = radius
+                radius = next_radius(s, radius, rho, accepted, step if warm_rules else None, r_min)
+                if accepted:
+                    r_infeasible = 0.0
+                elif radius <= r_infeasible:      # never back into a radius known infeasible about this reference
+                    radius = float(np.sqrt(r_infeasible * min(r_solved, step)))
             if accepted:
                 X, U, sigma, Gamma, J_ref, d_ref = Xc, Uc, sig_c, Gc, J_c, dmax
                 ws_ref, ws_cand = ws_cand, ws_ref
@@ -426,7 +444,7 @@ class SCvxGuidance(ExposedSubproblem):
                 status, msg = "max-iterations", (f"rejected at the stiffest trust-region weight after {it} "
                                                  f"iterations with defects {d_ref:.1e}")
                 break
-            if not ptr and not accepted and history[-1].trust_radius <= s.trust_radius_min:
+            if not ptr and not accepted and history[-1].trust_radius <= r_min:
                 # rejected at the smallest radius: the same subproblem would come back -- stop here
                 if paper and d_ref < s.tol_virtual_stall:
                     status, msg = "converged", (f"converged in {it} iterations (stalled at the minimum trust "

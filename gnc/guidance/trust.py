@@ -101,12 +101,32 @@ def stc_weight(pr) -> float:
     return max(s.stc_buffer_weight, virtual_control_weight(pr)) if s.algorithm == "ptr" else s.stc_buffer_weight
 
 
-def next_radius(s, radius: float, rho: float, accepted: bool) -> float:
+def next_radius(s, radius: float, rho: float, accepted: bool, step: float | None = None,
+                r_min: float | None = None) -> float:
     """Paper loop: the hard radius after the ratio test -- halved on rejection or poor agreement
-    (``rho < rho_shrink``), doubled on good agreement (``rho > rho_grow``)."""
+    (``rho < rho_shrink``), doubled on good agreement (``rho > rho_grow``); never under ``r_min`` (default
+    ``trust_radius_min``).
+
+    ``step`` (warm re-plans under ``Guidance.warm_radius_from_step``): the size of the candidate's step in the
+    radius' own norm (``max_k |dx_k| + |du_k|``).  A shrink then starts from ``min(radius, step)`` -- a radius
+    above the subproblem's own step does not bind, and halving it hands back the same subproblem and the same
+    rejected candidate (a warm re-plan of the nominal closed loop solved one subproblem four times so) -- and
+    shrinks by ``min(1/2, sqrt((1 - rho_shrink) / (1 - rho)))``: the model error ``J - L`` of a linearisation
+    grows with the square of the step, so that is the step at which the ratio would have reached ``rho_shrink``
+    (a lured step at ``rho = -1600`` goes to ~2 % of its length in one rejection instead of six halvings).
+    Growth needs a step the radius bound (over half of it).  Guarded by
+    ``tests/unit/gnc/guidance/test_warm_replan.py``."""
+    r_min = s.trust_radius_min if r_min is None else r_min
+    if step is None:
+        if not accepted or rho < s.rho_shrink:
+            return max(radius / 2.0, r_min)
+        if rho > s.rho_grow:
+            return min(radius * 2.0, s.trust_radius_max)
+        return radius
     if not accepted or rho < s.rho_shrink:
-        return max(radius / 2.0, s.trust_radius_min)
-    if rho > s.rho_grow:
+        f = min(0.5, float(np.sqrt((1.0 - s.rho_shrink) / (1.0 - rho)))) if np.isfinite(rho) else 0.5
+        return max(min(radius, step) * f, r_min)
+    if rho > s.rho_grow and step > 0.5 * radius:
         return min(radius * 2.0, s.trust_radius_max)
     return radius
 
