@@ -43,10 +43,11 @@ import time
 
 import numpy as np
 
+from gnc.control.engine_switch import EngineLimits
 from gnc.guidance.problem import trajectory_cost
 from gnc.guidance.thrust_schedule import ThrustSchedule
 
-__all__ = ["EngineAwareGuidance", "choose_windows", "held_nodes", "COST_TIE"]
+__all__ = ["EngineAwareGuidance", "choose_windows", "held_nodes", "switch_in_hold", "COST_TIE"]
 
 #: two candidate plans whose costs differ by less than this (relative) are tied: the heavier one wins
 COST_TIE = 1.0e-3
@@ -70,6 +71,51 @@ REUSE_WINDOWS = False
 #: a node of the active plan is one of its coasts when its thrust is under this fraction of the floor (a coast
 #: flies T ~ 0; a node at the floor may sit ~0.3 % under it, the lossless gap): EngineAwareGuidance.active_schedule
 COAST_DETECT = 0.5
+
+
+#: the switching thresholds of gnc.control.engine_switch.IgnitionManager ([control.engine]'s defaults): the
+#: lit engine is shut down under OFF_FRACTION of the floor, relit over ON_FRACTION or RELIGHT_LEAD_S before
+#: the plan's burn -- what :func:`switch_in_hold` predicts the active plan will make the engine do
+_LIMITS = EngineLimits()
+OFF_FRACTION, ON_FRACTION, RELIGHT_LEAD_S = _LIMITS.off_fraction, _LIMITS.on_fraction, _LIMITS.relight_lead_s
+#: time step of that prediction (s)
+SWITCH_DT_S = 0.05
+
+
+def switch_in_hold(T_n, floor_n, sigma_s: float, engine) -> str:
+    """Why the engine will not be in ``engine``'s state at the release of a re-plan, or ``""``: the warm start
+    ``T_n`` (N, per node over ``sigma_s``: the active plan, flown until the release) shuts the lit engine down
+    within ``engine.hold_s`` (under ``OFF_FRACTION`` of the floor ``floor_n``) for a coast of at least
+    ``coast_min_s`` (until it is back over ``ON_FRACTION``), or relights the engine that is off
+    (over ``ON_FRACTION`` within ``hold_s + RELIGHT_LEAD_S``).
+
+    A schedule solved from the state at the request then plans the hold's nodes lit where the engine is off
+    (or the reverse) and counts a coast or an ignition that the active plan spends first: SCVxTime2 with the
+    warm re-plan rules (``Guidance.warm_radius_from_step``) relit at the release of such a plan, its last
+    ignition, and flew the plan's 17 s coast lit at the floor.  Guarded by
+    ``tests/unit/flight_sw/test_engine_plan.py``."""
+    T_n, floor_n = np.asarray(T_n, dtype=float), np.asarray(floor_n, dtype=float)
+    K = len(T_n)
+    t_n = np.linspace(0.0, float(sigma_s), K)
+    t = np.arange(0.0, float(sigma_s) + 0.5 * SWITCH_DT_S, SWITCH_DT_S)
+    ratio = np.interp(t, t_n, T_n) / np.maximum(np.interp(t, t_n, floor_n), 1e-9)
+    hold = float(engine.hold_s)
+    if engine.lit:
+        if not engine.coast_allowed:
+            return ""
+        off = np.flatnonzero((ratio < OFF_FRACTION) & (t <= hold + 1e-9))
+        if off.size == 0:
+            return ""
+        a = int(off[0])
+        back = np.flatnonzero(ratio[a:] >= ON_FRACTION)        # the coast ahead (controller: planned_coast_s)
+        coast_s = (float(t[a + back[0]]) if back.size else float(t[-1])) - float(t[a])
+        if coast_s < engine.coast_min_s:
+            return ""
+        return f"the active plan shuts the engine down {t[a]:.2f} s after the request (hold {hold:.2f} s)"
+    on = np.flatnonzero((ratio >= ON_FRACTION) & (t <= hold + RELIGHT_LEAD_S + 1e-9))
+    if on.size == 0:
+        return ""
+    return f"the active plan relights the engine {t[on[0]]:.2f} s after the request (hold {hold:.2f} s)"
 
 
 def held_nodes(hold_s: float, sigma_s: float, K: int) -> int:
@@ -186,6 +232,12 @@ class EngineAwareGuidance:
             return self._solve(ThrustSchedule.lit_throughout(K), x0, q0_fixed, reference, budget_s, kw,
                                {"rule": "lit, no relight left: the floor on every node"})
         sigma0 = float(reference[2]) if reference is not None else pr.scenario.tof_guess_s
+        if reference is not None:
+            why = switch_in_hold(np.linalg.norm(reference[1], axis=1),
+                                 ThrustSchedule.lit_throughout(K).floor_n(pr, reference[0]), sigma0, st)
+            if why:               # the worker rejects it (guidance_task: engine-switch), the active plan stays
+                self.last_choice = {"rule": "engine switch in the hold", "chosen": "none", "engine_switch": why}
+                return _not_solved(K, self.last_choice)
         k0 = held_nodes(st.hold_s, sigma0, K)
         if REUSE_WINDOWS and reference is not None and engine_signature(st) == self._explored:
             kept = self._solve(self.active_schedule(reference, k0), x0, q0_fixed, reference, budget_s, kw,
@@ -278,6 +330,15 @@ class EngineAwareGuidance:
 def engine_signature(st) -> tuple:
     """What of the engine's state decides the candidate schedules: lit or not, and the coasts left."""
     return (bool(st.lit), int(st.coasts_max))
+
+
+def _not_solved(K: int, info: dict):
+    """The result of a request not solved (:func:`switch_in_hold`): no plan, the reason in ``engine_plan``."""
+    from types import SimpleNamespace
+    nan = np.full((K, 1), np.nan)
+    return SimpleNamespace(status="not-solved", message=info["engine_switch"], X=nan, U=nan,
+                           t_s=np.full(K, np.nan), sigma_s=math.nan, Gamma=None, iterations=0,
+                           final_mass_kg=math.nan, history=[], thrust_schedule=None, engine_plan=info)
 
 
 def _usable(r) -> bool:

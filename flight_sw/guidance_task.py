@@ -160,7 +160,11 @@ class GuidanceWorker:
         if worst_case and now_s is not None and now_s > info.release_t_s + 1e-9:
             return self._reject(info, f"late: arrived at t = {now_s:.3f} s after its release time "
                                       f"{info.release_t_s:.3f} s (latency {L:.3g} s wall)")
-        regress = (getattr(result, "engine_plan", None) or {}).get("regress")
+        choice = getattr(result, "engine_plan", None) or {}
+        if choice.get("engine_switch"):   # solved for a state the engine leaves before the release: not solved
+            info.status = str(getattr(result, "status", ""))
+            return self._reject(info, f"engine-switch: {choice['engine_switch']}")
+        regress = choice.get("regress")
         if regress:                   # worse than the active plan's remainder (flight_sw.engine_plan)
             info.status = str(getattr(result, "status", ""))
             return self._reject(info, f"regress: {regress}")

@@ -11,6 +11,7 @@ from flight_sw.engine_plan import COAST_LENGTH_MARGIN, EngineAwareGuidance, choo
 from gnc.control.engine_switch import EngineLimits, EngineState, IgnitionManager
 from gnc.guidance.problem import GuidanceProblem
 from gnc.guidance.reference import cold_guess
+from gnc.guidance.thrust_schedule import ThrustSchedule
 
 K = 30
 FLOOR = 40e3
@@ -272,3 +273,63 @@ def test_a_relaxed_plan_lit_above_the_floor_everywhere_is_the_single_burn_in_one
     r = g.solve(x0, True)
     assert len(inner.seen) == 1 and r.engine_plan["chosen"].startswith("lit throughout")
     assert np.all(r.thrust_schedule.lit == 1.0)
+
+
+def _manager_switches_in_hold(T, sigma, st, lim=EngineLimits()):
+    """Whether IgnitionManager, flying the profile ``T`` (N per node over ``sigma``) from the state ``st`` (lit
+    or off long enough to switch), switches the engine within ``st.hold_s``."""
+    t_n, t = np.linspace(0.0, sigma, K), np.arange(0.0, sigma, 0.01)
+    Tt = np.interp(t, t_n, T)
+    m = IgnitionManager(lim)
+    m.start(-100.0, lit=True)
+    if not st.lit:
+        m.decide(-50.0, 0.0, FLOOR, coast_ahead_s=100.0, allow_shutdown=True)
+    for i in np.flatnonzero(t < st.hold_s):
+        back = np.flatnonzero(Tt[i:] >= lim.on_fraction * FLOOR)      # the controller's planned_coast_s
+        coast_ahead = t[i + back[0]] - t[i] if back.size else sigma - t[i]
+        if m.decide(t[i], Tt[i], FLOOR, coast_ahead, allow_shutdown=True) != st.lit:
+            return True
+    return False
+
+
+@pytest.mark.parametrize("lit, low, expect", [
+    (True, range(1, 10), True),         # the active plan (2 s per node) coasts from 2 s: shut down at 1.8 s
+    (True, range(2, 10), False),        # ... from 4 s: the shutdown (3.8 s) comes after the release (3 s)
+    (True, range(1, 2), False),         # a 2 s dip is flown lit at the floor: no shutdown
+    (False, range(0, 2), True),         # off, burning from 4 s: relit at 2.2 s, within the hold
+    (False, range(0, 3), False),        # off, burning from 6 s: relit at 4.2 s (lead 1 s), after the release
+])
+def test_a_replan_is_not_solved_for_a_state_the_engine_leaves_before_its_release(lit, low, expect):
+    """The engine flies the active plan until a re-plan's release: when that plan shuts it down (or relights it)
+    within the hold, a schedule from the state at the request would plan the hold's nodes in the wrong state and
+    spend a coast or an ignition twice (SCVxTime2: the last ignition spent at the release, then the plan's 17 s
+    coast flown lit at the floor).  The prediction agrees with the IgnitionManager's own decisions; such a
+    request is not solved and the worker rejects it (the active plan stays)."""
+    from flight_sw.engine_plan import switch_in_hold
+    from flight_sw.guidance_task import GuidanceJob, GuidanceWorker
+    from flight_sw.params import load_fsw
+    from flight_sw.plan_store import PlanInfo, PlanStore
+    sigma = 58.0
+    T = _profile({k: 0.0 for k in low})
+    st = _state(lit=lit, coasts=1, hold=3.0)
+    assert _manager_switches_in_hold(T, sigma, st) is expect
+    assert bool(switch_in_hold(T, np.full(K, FLOOR), sigma, st)) is expect
+    # no coast left while lit: the engine cannot shut down
+    assert switch_in_hold(T, np.full(K, FLOOR), sigma, _state(lit=True, coasts=0)) == ""
+    inner = _RecordingSolver()
+    g = EngineAwareGuidance(inner)
+    x0, _ = inner.problem.initial_state()
+    X = np.repeat(x0[None], K, axis=0)
+    floor = ThrustSchedule.lit_throughout(K).floor_n(inner.problem, X)
+    U = np.zeros((K, 3))
+    U[:, 0] = T / FLOOR * floor                                   # the same profile against the problem's floor
+    g.engine = st
+    r = g.solve(x0, True, reference=(X, U, sigma))
+    assert (len(inner.seen) == 0) is expect
+    if expect:
+        p = load_fsw()
+        store = PlanStore(inner.problem, p.acceptance)
+        w = GuidanceWorker(g, p.guidance, 3.0, store)
+        info = w.finish(GuidanceJob(PlanInfo(request_t_s=10.0), x0, True, None, None, None, 3.0, 3.0), r, 0.0)
+        assert not info.accepted and info.reason.startswith("engine-switch")
+        assert store.rejections["engine-switch"] == 1 and not store.has_pending
