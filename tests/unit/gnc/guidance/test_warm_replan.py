@@ -12,6 +12,7 @@ from gnc.guidance.scvx import SCvxGuidance
 from gnc.guidance.trust import next_radius
 
 WARM = dict(warm_radius_from_step=True, trust_radius_min_warm=2e-3, rho_reject_warm=0.1)
+OFF = dict(warm_radius_from_step=False, trust_radius_min_warm=0.0, rho_reject_warm=0.0)
 
 
 def _settings(**kw):
@@ -64,7 +65,7 @@ def _problem(case, nodes=None, **kw):
 def test_cold_solves_ignore_the_warm_rules():
     """The rules act on warm re-plans only: a cold solve is the same to the bit (Table 1 unchanged)."""
     x0, q0 = _problem("SCVxTime1", 15).initial_state()
-    a = SCvxGuidance(_problem("SCVxTime1", 15)).solve(x0, q0)
+    a = SCvxGuidance(_problem("SCVxTime1", 15, **OFF)).solve(x0, q0)
     b = SCvxGuidance(_problem("SCVxTime1", 15, **WARM)).solve(x0, q0)
     assert a.status == "converged" and b.iterations == a.iterations
     assert np.array_equal(a.X, b.X) and np.array_equal(a.U, b.U) and a.sigma_s == b.sigma_s
