@@ -246,6 +246,9 @@ class Guidance:
     # PTR: second-order correction of each step whose re-integrated defect is over tol_virtual (one more
     # solve of the same subproblem with the linearisation error added to its offsets; gnc.guidance.correction)
     ptr_second_order: bool = False
+    # PTR: stationary also when an accepted step between two plans feasible to tol_virtual changes the case's
+    # cost by under this fraction of it at the nominal weight (gnc.guidance.trust.stationary_cost; 0: off)
+    ptr_tol_cost: float = 1.0e-4
     ptr_defect_progress: float = 0.0   # PTR: also accept a candidate whose defect is under this fraction of the reference's
     solver_tol: float = 1e-6           # Clarabel gap/feasibility tolerances near convergence
     solver_tol_coarse: float = 1e-4    # ... while the SCvx step is still large (first iteration included)
@@ -292,6 +295,7 @@ class Guidance:
                  and self.ptr_weight_min <= self.ptr_weight_warm <= self.ptr_weight_max,
                  "ptr weights: need 0 < ptr_weight_min <= ptr_weight, ptr_weight_warm <= ptr_weight_max")
         require(self.ptr_w_nu >= 0, "ptr_w_nu: must be >= 0")
+        require(self.ptr_tol_cost >= 0, "ptr_tol_cost: must be >= 0")
         require(self.ptr_trust_thrust_axial > 0, "ptr_trust_thrust_axial: must be > 0")
         require(self.ptr_weight_factor >= 1.0 and 0 < self.ptr_fidelity_relax <= self.ptr_fidelity_max,
                  "ptr: need ptr_weight_factor >= 1 and 0 < ptr_fidelity_relax <= ptr_fidelity_max")

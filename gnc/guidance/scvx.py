@@ -22,7 +22,9 @@ against the subproblem's prediction ``L(z) = cost(z) + w_nu |nu|_2 + w_beta sum 
   earlier versions bit for bit.
 
 PTR's convergence means stationarity *and* feasibility: the last accepted step under ``tol_step`` (scaled,
-``max_k |dx_k| + |du_k|``, measured at the nominal weight) and ``tol_sigma`` (relative), *and* the plan's worst
+``max_k |dx_k| + |du_k|``, measured at the nominal weight) and ``tol_sigma`` (relative) -- or, between two plans
+feasible to ``tol_virtual``, its change of the case's cost, predicted and actual, under ``ptr_tol_cost`` of the
+cost at the nominal weight (:func:`.trust.stationary_cost`) -- *and* the plan's worst
 re-integrated defect -- each interval's nonlinear flow under the FOH control from its first node against the
 next node, relative to the problem's own scales -- under ``tol_virtual``, with no node above the Q trigger left
 unbounded.  A stall is never "converged" (``tests/integration/test_guidance_ptr.py``).  The other endings are
@@ -51,7 +53,8 @@ from gnc.guidance.start import check_inputs, model_penalties, reintegration_defe
 from gnc.guidance.socp import write_dynamics, write_linearisations
 from gnc.guidance.thrust_schedule import PROBLEM_SCHEDULE, write_thrust_bounds
 from gnc.guidance.trust import (PTR_RADIUS, TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight,
-                                stationary, stc_weight, trust_metric, virtual_control_weight, write_cost)
+                                stationary, stationary_cost, stc_weight, trust_metric, virtual_control_weight,
+                                write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
@@ -309,7 +312,7 @@ class SCvxGuidance(ExposedSubproblem):
         self._dz_prev[:] = 0.0
         self._trig_cand[:] = 0.0
         self._stc(X, self._stc_h)
-        J_ref, _, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
+        J_ref, cost_ref, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
         if ptr:
             radius = s.ptr_weight if reference is None else s.ptr_weight_warm
         else:
@@ -399,13 +402,16 @@ class SCvxGuidance(ExposedSubproblem):
                     self._dz_prev[:] = self._dz
             else:
                 radius = next_radius(s, radius, rho, accepted)
+            # PTR: the cost half of stationarity, judged on a step between two plans feasible to tol_virtual
+            cost_still = ptr and accepted and d_ref < s.tol_virtual and stationary_cost(
+                s, cost_ref, model_c, cost_c, w_used)
             if accepted:
-                X, U, sigma, Gamma, J_ref, d_ref = Xc, Uc, sig_c, Gc, J_c, dmax
+                X, U, sigma, Gamma, J_ref, d_ref, cost_ref = Xc, Uc, sig_c, Gc, J_c, dmax, cost_c
                 ws_ref, ws_cand = ws_cand, ws_ref
                 ref, spare = spare, ref
                 self._stc_h, self._stc_h_cand = self._stc_h_cand, self._stc_h
             # (a candidate that triggers nodes its subproblem did not bound is not a solution of Eq. 10 yet)
-            still = accepted and stationary(s, ptr, step, dsig, w_used) and (
+            still = accepted and (stationary(s, ptr, step, dsig, w_used) or cost_still) and (
                 paper or not L.st.stc or bool(np.all(self._trig_cand <= self._active)))
             # paper loop only: accepted steps that no longer move while the defects stall under
             # tol_virtual_stall (its Table 1 behaviour); PTR never calls a stall converged
@@ -417,7 +423,7 @@ class SCvxGuidance(ExposedSubproblem):
                     t0 = time.perf_counter()
                     discretize(ws_ref, X, U, sigma, self.cax, pr.params, s.integration_substeps)
                     t_disc = time.perf_counter() - t0
-                    J_ref, _, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
+                    J_ref, cost_ref, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
                     continue
                 status, msg = "converged", (f"converged in {it} iterations" if dmax < s.tol_virtual else
                                             f"converged in {it} iterations (defects stalled at {dmax:.1e})")

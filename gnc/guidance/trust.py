@@ -8,7 +8,7 @@ vector of the subproblem (Eqs. 19-26) for either algorithm.
   subproblem did not plan for, per unit of step -- and on the alignment of consecutive steps.  The metric
   ``M`` (:func:`trust_metric`, :class:`TrustRegionInstance`) is 1 but on the axial thrust; the virtual control
   and the AoA buffer have PTR's own prices (:func:`virtual_control_weight`, :func:`stc_weight`).
-* :func:`stationary` -- the step half of the convergence test.
+* :func:`stationary`, :func:`stationary_cost` -- the step and the cost halves of PTR's stationarity test.
 """
 from __future__ import annotations
 
@@ -171,6 +171,27 @@ def stationary(s, ptr: bool, step: float, dsig: float, weight: float) -> bool:
         f = max(1.0, weight / s.ptr_weight)
         return step * f < s.tol_step and dsig * f < s.tol_sigma
     return step < s.tol_step and dsig < s.tol_sigma and step < 0.5 * weight
+
+
+def stationary_cost(s, cost_ref: float, cost_model: float, cost_new: float, weight: float) -> bool:
+    """PTR: the cost half of stationarity (the step half is :func:`stationary`).  An accepted step whose change
+    of the case's cost -- predicted by the subproblem (``cost_ref - cost_model``) and actual (``cost_ref -
+    cost_new``) -- is under ``ptr_tol_cost`` of the cost (scaled, floor 1e-3), measured at the nominal weight:
+    the change a linear cost gets under ``w |dz|^2`` is ``|g|^2 / 2w``, so it is scaled by ``max(1, w /
+    ptr_weight)`` (a stiff weight cannot fake it; a looser one only over-states it).  This is the first-order
+    stationarity of SCvx (Mao et al. 2018: the predicted change under a tolerance) in the cost's own units; the
+    step test alone also waits for iterates that slide along directions the cost does not see (the
+    non-dimensional minimum time: 10 iterations of steps 4e-2 -> 2e-3 at t_f 3.7082 -> 3.7081).  The caller
+    requires both plans feasible to ``tol_virtual``.  0 disables it.  Guarded by
+    ``tests/unit/gnc/guidance/test_ptr_stationarity.py``."""
+    if s.ptr_tol_cost <= 0.0:
+        return False
+    change = max(abs(cost_ref - cost_model), abs(cost_ref - cost_new)) * max(1.0, weight / s.ptr_weight)
+    return change < s.ptr_tol_cost * max(abs(cost_ref), COST_FLOOR)
+
+
+# scaled cost under which ptr_tol_cost is absolute (stationary_cost): a cost that is ~0 at its optimum
+COST_FLOOR = 1e-3
 
 
 def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:

@@ -98,6 +98,20 @@ def test_warm_restart_from_the_converged_plan_does_not_move(min_time):
     assert abs(again.tof_s - r.tof_s) < 1e-3 * r.tof_s
 
 
+def test_cost_stationarity_stops_where_the_step_test_would_at_the_same_plan(min_time):
+    """With the cost half of stationarity (ptr_tol_cost) the loop stops once an accepted step between feasible
+    plans no longer moves t_f; the step test alone waits for the iterates to stop sliding along directions t_f
+    does not see -- same plan to 1e-4 of t_f, both feasible (measured: 13 against 22 iterations)."""
+    pr, r = min_time
+    assert pr.settings.ptr_tol_cost > 0
+    x0, q0_fixed = pr.initial_state()
+    step_only = SCvxGuidance(nondim(ptr_tol_cost=0.0)).solve(x0, q0_fixed)
+    assert step_only.converged and r.converged
+    assert r.iterations < step_only.iterations
+    assert abs(r.tof_s - step_only.tof_s) < 1e-4 * step_only.tof_s
+    assert max(r.reintegration_defect, step_only.reintegration_defect) < pr.settings.tol_virtual
+
+
 def test_min_fuel_reaches_the_published_final_mass():
     pr = nondim("LosslessMass1")
     x0, q0_fixed = pr.initial_state()
