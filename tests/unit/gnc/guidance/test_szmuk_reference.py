@@ -47,5 +47,5 @@ def test_min_time_plan_is_feasible_in_the_reference_problem(min_time):
     assert np.max(ea.interval_defects(X, U, r.tof_s)) < 1e-5
     v = ea.violations(X, U)
     assert max(v.values()) < 1e-6, v
-    # a minimum-time plan flies at full thrust somewhere: within 2e-6 of T_max = 5 (measured 4.3e-6 under)
+    # a minimum-time plan flies at full thrust somewhere: within 1e-5 (2e-6 of T_max = 5; measured 4.3e-6 under)
     assert -v["thrust_max"] < 1e-5
