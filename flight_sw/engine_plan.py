@@ -43,7 +43,6 @@ import time
 
 import numpy as np
 
-from gnc.control.engine_switch import EngineLimits
 from gnc.guidance.problem import trajectory_cost
 from gnc.guidance.thrust_schedule import ThrustSchedule
 
@@ -73,21 +72,17 @@ REUSE_WINDOWS = False
 COAST_DETECT = 0.5
 
 
-#: the switching thresholds of gnc.control.engine_switch.IgnitionManager ([control.engine]'s defaults): the
-#: lit engine is shut down under OFF_FRACTION of the floor, relit over ON_FRACTION or RELIGHT_LEAD_S before
-#: the plan's burn -- what :func:`switch_in_hold` predicts the active plan will make the engine do
-_LIMITS = EngineLimits()
-OFF_FRACTION, ON_FRACTION, RELIGHT_LEAD_S = _LIMITS.off_fraction, _LIMITS.on_fraction, _LIMITS.relight_lead_s
-#: time step of that prediction (s)
+#: time step of the prediction of switch_in_hold (s)
 SWITCH_DT_S = 0.05
 
 
 def switch_in_hold(T_n, floor_n, sigma_s: float, engine) -> str:
     """Why the engine will not be in ``engine``'s state at the release of a re-plan, or ``""``: the warm start
     ``T_n`` (N, per node over ``sigma_s``: the active plan, flown until the release) shuts the lit engine down
-    within ``engine.hold_s`` (under ``OFF_FRACTION`` of the floor ``floor_n``) for a coast of at least
-    ``coast_min_s`` (until it is back over ``ON_FRACTION``), or relights the engine that is off
-    (over ``ON_FRACTION`` within ``hold_s + RELIGHT_LEAD_S``).
+    within ``engine.hold_s`` (under ``engine.off_fraction`` of the floor ``floor_n``) for a coast of at least
+    ``coast_min_s`` (until it is back over ``on_fraction``), or relights the engine that is off
+    (over ``on_fraction`` within ``hold_s + relight_lead_s``) -- the thresholds of
+    :meth:`gnc.control.engine_switch.IgnitionManager.decide`, carried by the engine state.
 
     A schedule solved from the state at the request then plans the hold's nodes lit where the engine is off
     (or the reverse) and counts a coast or an ignition that the active plan spends first: SCVxTime2 with the
@@ -103,16 +98,16 @@ def switch_in_hold(T_n, floor_n, sigma_s: float, engine) -> str:
     if engine.lit:
         if not engine.coast_allowed:
             return ""
-        off = np.flatnonzero((ratio < OFF_FRACTION) & (t <= hold + 1e-9))
+        off = np.flatnonzero((ratio < engine.off_fraction) & (t <= hold + 1e-9))
         if off.size == 0:
             return ""
         a = int(off[0])
-        back = np.flatnonzero(ratio[a:] >= ON_FRACTION)        # the coast ahead (controller: planned_coast_s)
+        back = np.flatnonzero(ratio[a:] >= engine.on_fraction)        # the coast ahead (controller: planned_coast_s)
         coast_s = (float(t[a + back[0]]) if back.size else float(t[-1])) - float(t[a])
         if coast_s < engine.coast_min_s:
             return ""
         return f"the active plan shuts the engine down {t[a]:.2f} s after the request (hold {hold:.2f} s)"
-    on = np.flatnonzero((ratio >= ON_FRACTION) & (t <= hold + RELIGHT_LEAD_S + 1e-9))
+    on = np.flatnonzero((ratio >= engine.on_fraction) & (t <= hold + engine.relight_lead_s + 1e-9))
     if on.size == 0:
         return ""
     return f"the active plan relights the engine {t[on[0]]:.2f} s after the request (hold {hold:.2f} s)"

@@ -83,6 +83,11 @@ class EngineState:
     coasts_max: int                 # coast windows the plan may have (each ends with a relight)
     coast_min_s: float              # a coast shorter than this is flown lit at the floor (EngineLimits)
     min_burn_s: float               # burns between two coasts last at least this
+    # the switching thresholds :meth:`IgnitionManager.decide` flies (EngineLimits): what a re-plan predicts the
+    # active plan makes the engine do before its release (flight_sw.engine_plan.switch_in_hold)
+    off_fraction: float = EngineLimits.off_fraction
+    on_fraction: float = EngineLimits.on_fraction
+    relight_lead_s: float = EngineLimits.relight_lead_s
 
     @property
     def coast_allowed(self) -> bool:
@@ -195,7 +200,9 @@ class IgnitionManager:
             coasts = max(0, left)
             hold = max(latency_s, lim.min_coast_s - dt)
         return EngineState(lit=bool(lit), hold_s=float(max(hold, 0.0)),
-                           coasts_max=int(coasts), coast_min_s=lim.coast_min_s, min_burn_s=lim.min_burn_s)
+                           coasts_max=int(coasts), coast_min_s=lim.coast_min_s, min_burn_s=lim.min_burn_s,
+                           off_fraction=lim.off_fraction, on_fraction=lim.on_fraction,
+                           relight_lead_s=lim.relight_lead_s)
 
     def decide(self, t_s: float, thrust_n: float, floor_n: float, coast_ahead_s: float,
                allow_shutdown: bool) -> bool:

@@ -333,3 +333,16 @@ def test_a_replan_is_not_solved_for_a_state_the_engine_leaves_before_its_release
         info = w.finish(GuidanceJob(PlanInfo(request_t_s=10.0), x0, True, None, None, None, 3.0, 3.0), r, 0.0)
         assert not info.accepted and info.reason.startswith("engine-switch")
         assert store.rejections["engine-switch"] == 1 and not store.has_pending
+
+
+def test_the_switch_prediction_flies_the_flight_software_s_own_thresholds():
+    """``[control.engine]``'s thresholds reach :func:`switch_in_hold` through the engine state: the same dip of the
+    active plan to 0.7 of the floor is a shutdown under the default off_fraction 0.8 and none under 0.6."""
+    from flight_sw.engine_plan import switch_in_hold
+    T = _profile({k: 0.7 * FLOOR for k in range(1, 10)})       # 2 s per node: under the floor from 2 s to 18 s
+    for off, expect in ((EngineLimits().off_fraction, True), (0.6, False)):
+        m = IgnitionManager(EngineLimits(off_fraction=off, on_fraction=max(0.9, off + 0.1)))
+        m.start(-100.0, lit=True)
+        st = m.state(0.0, 3.0)
+        assert st.off_fraction == off and st.lit and st.coast_allowed
+        assert bool(switch_in_hold(T, np.full(K, FLOOR), 58.0, st)) is expect
