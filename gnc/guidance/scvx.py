@@ -52,9 +52,9 @@ from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Sub
 from gnc.guidance.start import check_inputs, model_penalties, reintegration_defects, starting_reference
 from gnc.guidance.socp import write_dynamics, write_linearisations
 from gnc.guidance.thrust_schedule import PROBLEM_SCHEDULE, write_thrust_bounds
-from gnc.guidance.trust import (PTR_RADIUS, TrustRegionInstance, accept_ptr, alignment, next_radius, next_weight,
-                                stationary, stationary_cost, stc_weight, trust_metric, virtual_control_weight,
-                                write_cost)
+from gnc.guidance.trust import (PTR_RADIUS, PaperRadius, TrustRegionInstance, accept_ptr, alignment, next_weight,
+                                rejection_ending, stationary, stationary_cost, stc_weight, trust_metric,
+                                virtual_control_weight, write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
@@ -301,13 +301,7 @@ class SCvxGuidance(ExposedSubproblem):
         L = inst.layout
         ptr = self.algorithm == "ptr"
         paper = self.algorithm == "paper"
-        # the paper loop's warm re-plan rules (Guidance.warm_radius_from_step; cold solves keep Table 1's)
-        warm_rules = paper and reference is not None and s.warm_radius_from_step
-        r_min = s.trust_radius_min_warm if warm_rules and s.trust_radius_min_warm > 0 else s.trust_radius_min
-        rho_reject = s.rho_reject_warm if warm_rules else s.rho_reject
-        # warm rules: the radius of the last subproblem that solved, the largest one found infeasible about the
-        # current reference (0: none)
-        r_solved, r_infeasible = np.inf, 0.0
+        hard = PaperRadius(s, warm=paper and reference is not None)   # the paper loop's radius (its warm rules)
         ws_ref, ws_cand = self._ws
         if self.cax_function is not None:
             self.cax[:] = self.cax_function(X)
@@ -362,11 +356,9 @@ class SCvxGuidance(ExposedSubproblem):
                 nan = float("nan")
                 history.append(IterationRecord(it, nan, nan, nan, nan, False, nan, nan, nan, radius, sigma, sstat,
                                                sub.iterations, t_disc, t_asm, t_sol, sub.solve_time_s))
-                if warm_rules and "Infeasible" in sstat and radius < 0.5 * r_solved < np.inf:
-                    # the hard rows (thrust schedule, hold band) lie farther from the reference than the shrunk
-                    # radius reaches: bisect (geometrically) towards the last radius that solved
-                    r_infeasible = max(r_infeasible, radius)
-                    radius = float(np.sqrt(radius * r_solved))
+                retry = None if ptr else hard.retry_infeasible(radius, sstat)
+                if retry is not None:
+                    radius = retry
                     continue
                 if "MaxTime" in sstat:
                     status, msg = "budget-exceeded", "wall-clock budget used up inside the solver"
@@ -401,7 +393,7 @@ class SCvxGuidance(ExposedSubproblem):
             if ptr:
                 accepted, fidelity = accept_ptr(s, dmax, nu_norm, step, d_ref)
             else:
-                fidelity, accepted = rho, bool(rho >= rho_reject)
+                fidelity, accepted = rho, bool(rho >= hard.rho_reject)
             history.append(IterationRecord(it, cost_c, J_c, L_c, rho, accepted, nu_norm, dmax, step, radius,
                                            sig_c, sstat, sub.iterations, t_disc + t_disc_c, t_asm, t_sol,
                                            sub.solve_time_s, self._stc_violation(self._stc_h_cand)))
@@ -414,12 +406,7 @@ class SCvxGuidance(ExposedSubproblem):
                 if accepted:
                     self._dz_prev[:] = self._dz
             else:
-                r_solved = radius
-                radius = next_radius(s, radius, rho, accepted, step if warm_rules else None, r_min)
-                if accepted:
-                    r_infeasible = 0.0
-                elif radius <= r_infeasible:      # never back into a radius known infeasible about this reference
-                    radius = float(np.sqrt(r_infeasible * min(r_solved, step)))
+                radius = hard.after(radius, rho, accepted, step)
             # PTR: the cost half of stationarity, judged on a step between two plans feasible to tol_virtual
             cost_still = ptr and accepted and d_ref < s.tol_virtual and stationary_cost(
                 s, cost_ref, model_c, cost_c, w_used)
@@ -446,18 +433,9 @@ class SCvxGuidance(ExposedSubproblem):
                 status, msg = "converged", (f"converged in {it} iterations" if dmax < s.tol_virtual else
                                             f"converged in {it} iterations (defects stalled at {dmax:.1e})")
                 break
-            if ptr and not accepted and w_used >= s.ptr_weight_max:
-                status, msg = "max-iterations", (f"rejected at the stiffest trust-region weight after {it} "
-                                                 f"iterations with defects {d_ref:.1e}")
-                break
-            if not ptr and not accepted and history[-1].trust_radius <= r_min:
-                # rejected at the smallest radius: the same subproblem would come back -- stop here
-                if paper and d_ref < s.tol_virtual_stall:
-                    status, msg = "converged", (f"converged in {it} iterations (stalled at the minimum trust "
-                                                f"radius, defects {d_ref:.1e})")
-                else:
-                    status, msg = "max-iterations", (f"stalled at the minimum trust radius after {it} "
-                                                     f"iterations with defects {d_ref:.1e}")
+            ending = None if accepted else rejection_ending(s, ptr, it, w_used, hard.r_min, d_ref)
+            if ending is not None:
+                status, msg = ending
                 break
         self._ws = [ws_ref, ws_cand]
         self._traj = [ref, spare]

@@ -131,6 +131,56 @@ def next_radius(s, radius: float, rho: float, accepted: bool, step: float | None
     return radius
 
 
+class PaperRadius:
+    """The paper loop's hard radius over one solve: :func:`next_radius` after each candidate, and on a warm
+    re-plan under ``Guidance.warm_radius_from_step`` its warm rules -- the shrink from the step, the ratio test's
+    ``rho_reject_warm``, the minimum ``trust_radius_min_warm`` and the retry of a subproblem infeasible at a
+    shrunk radius (the hard rows -- thrust schedule, hold band -- lie farther from the reference than it
+    reaches: geometric bisection towards the last radius that solved, never back under a radius known
+    infeasible about the reference).  Guarded by ``tests/unit/gnc/guidance/test_warm_replan.py``."""
+
+    def __init__(self, s, warm: bool):
+        self.s = s
+        self.warm = bool(warm and s.warm_radius_from_step)
+        self.r_min = s.trust_radius_min_warm if self.warm and s.trust_radius_min_warm > 0 else s.trust_radius_min
+        self.rho_reject = s.rho_reject_warm if self.warm else s.rho_reject
+        self.r_solved = np.inf         # the radius of the last subproblem that solved
+        self.r_infeasible = 0.0        # the largest one found infeasible about the current reference (0: none)
+
+    def retry_infeasible(self, radius: float, status: str) -> float | None:
+        """The radius to re-solve a subproblem that ended ``status`` at ``radius``, or None (the loop ends)."""
+        if not (self.warm and "Infeasible" in status and radius < 0.5 * self.r_solved < np.inf):
+            return None
+        self.r_infeasible = max(self.r_infeasible, radius)
+        return float(np.sqrt(radius * self.r_solved))
+
+    def after(self, radius: float, rho: float, accepted: bool, step: float) -> float:
+        """The radius after a candidate solved at ``radius`` (ratio ``rho``, step ``step``)."""
+        self.r_solved = radius
+        radius = next_radius(self.s, radius, rho, accepted, step if self.warm else None, self.r_min)
+        if accepted:
+            self.r_infeasible = 0.0
+        elif radius <= self.r_infeasible:
+            radius = float(np.sqrt(self.r_infeasible * min(self.r_solved, step)))
+        return radius
+
+
+def rejection_ending(s, ptr: bool, it: int, radius_used: float, r_min: float, d_ref: float):
+    """``(status, message)`` when a rejected candidate ends the loop, else None: PTR at its stiffest weight; the
+    paper loop at its minimum radius (the same subproblem would come back), "converged" there only under its
+    documented stall rule (defects of the reference under ``tol_virtual_stall``, Table 1's behaviour)."""
+    if ptr:
+        if radius_used < s.ptr_weight_max:
+            return None
+        return "max-iterations", (f"rejected at the stiffest trust-region weight after {it} iterations with "
+                                  f"defects {d_ref:.1e}")
+    if radius_used > r_min:
+        return None
+    if d_ref < s.tol_virtual_stall:
+        return "converged", f"converged in {it} iterations (stalled at the minimum trust radius, defects {d_ref:.1e})"
+    return "max-iterations", f"stalled at the minimum trust radius after {it} iterations with defects {d_ref:.1e}"
+
+
 def alignment(dz: np.ndarray, dz_prev: np.ndarray) -> float:
     """Cosine between a step and the last accepted one (0 when there is none)."""
     n = float(np.linalg.norm(dz) * np.linalg.norm(dz_prev))
