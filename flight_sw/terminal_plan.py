@@ -25,10 +25,12 @@ it soft.  A refused plan is recorded (``terminal-plan-refused``) and the law fli
 hand-over.
 
 **A plan that diverges hands back to the law** (``terminal-plan-abandoned``), its burn lit: when the body tilts
-beyond the plan's cone by more than the gimbal range plus :attr:`TerminalPlans.TILT_SLACK_DEG` (no thrust
-direction the plan asks for is then within reach of the engine), or when a re-plan from the flown state is
-refused (the vehicle has left the states the plan can be re-made from: it climbs, or no landing exists within
-T_max) -- the old plan would otherwise be flown open loop from a state it was not made for.
+beyond the plan's cone by more than the gimbal range plus :attr:`TerminalPlans.TILT_SLACK_DEG` -- no thrust
+direction the plan asks for is then within reach of the engine, the attitude is no longer following it.  A
+re-plan refused while a plan is flown (it climbs, or no landing within T_max) keeps the plan in force and is
+recorded (``terminal-plan-failed``): handing back to the law there was measured worse on the default envelope
+grid (points 7, 34, 42: 33 m / 2.1 m/s, 49 m / 1.5 m/s, 0.4 m landed became 98 m / 10.5 m/s, 273 m / 23 m/s,
+13 m), even where the law judged the state landable.
 
 A failed first solve leaves no plan (the law flies); the solve runs off the control tick.
 """
@@ -194,12 +196,9 @@ class TerminalPlans:
                             f"share {self.SHARES[0]:.2f}")
             lc.table.clear()
             return {"t_s": t, "event": "terminal-plan-refused", "message": self.refused}
-        if not ok and self.flown:
-            self._abandon(t, f"re-plan refused: {lc.last_message}")
-            return None
         if ok and lc.reachable is False and not self.out_of_reach:
             self.out_of_reach = (f"pad out of reach (terminal LCvx plan): nearest reachable point "
                                  f"{np.hypot(*lc.site_yz_m):.0f} m from the pad")
         if ok and self.flown:
-            return None
+            return None                       # a refused re-plan keeps the plan in force (module docstring)
         return {"t_s": t, "event": "terminal-plan" if ok else "terminal-plan-failed", "message": lc.last_message}

@@ -174,12 +174,12 @@ def test_a_flown_plan_whose_body_tilts_beyond_its_cone_hands_back_to_the_law_wit
     assert ctl.calls[-1] == "law" and not tp.due
 
 
-def test_a_refused_re_plan_of_a_flown_plan_hands_back_to_the_law(problem):
+def test_a_refused_re_plan_of_a_flown_plan_keeps_the_plan_in_force_and_is_recorded(problem):
     tp, ctl = _flying(problem)
     m, r, v = HANDOVER
     climbing = _sample(46.6, m, (75.0, 200.0, 0.0), (3.0, -40.0, 0.0))   # stopped high beside its plan
     tp.tick(46.6, climbing, ctl)
     assert tp.due
-    assert tp.run_due(climbing) is None and tp.abandoned.startswith("re-plan refused")
+    assert tp.run_due(climbing)["event"] == "terminal-plan-failed" and "climbs" in tp.planner.last_message
     tp.tick(46.61, climbing, ctl)
-    assert ctl.calls[-1] == "law" and ctl.terminal_ignited and not tp.due
+    assert ctl.calls[-1] == "plan" and not tp.abandoned and not tp.events and not ctl.terminal_ignited
