@@ -8,7 +8,7 @@ vector of the subproblem (Eqs. 19-26) for either algorithm.
   subproblem did not plan for, per unit of step -- and on the alignment of consecutive steps.  The metric
   ``M`` (:func:`trust_metric`, :class:`TrustRegionInstance`) is 1 but on the axial thrust; the virtual control
   and the AoA buffer have PTR's own prices (:func:`virtual_control_weight`, :func:`stc_weight`).
-* :func:`stationary` -- the step half of the convergence test.
+* :func:`stationary`, :func:`stationary_cost` -- the step and the cost halves of PTR's stationarity test.
 """
 from __future__ import annotations
 
@@ -101,12 +101,32 @@ def stc_weight(pr) -> float:
     return max(s.stc_buffer_weight, virtual_control_weight(pr)) if s.algorithm == "ptr" else s.stc_buffer_weight
 
 
-def next_radius(s, radius: float, rho: float, accepted: bool) -> float:
+def next_radius(s, radius: float, rho: float, accepted: bool, step: float | None = None,
+                r_min: float | None = None) -> float:
     """Paper loop: the hard radius after the ratio test -- halved on rejection or poor agreement
-    (``rho < rho_shrink``), doubled on good agreement (``rho > rho_grow``)."""
+    (``rho < rho_shrink``), doubled on good agreement (``rho > rho_grow``); never under ``r_min`` (default
+    ``trust_radius_min``).
+
+    ``step`` (warm re-plans under ``Guidance.warm_radius_from_step``): the size of the candidate's step in the
+    radius' own norm (``max_k |dx_k| + |du_k|``).  A shrink then starts from ``min(radius, step)`` -- a radius
+    above the subproblem's own step does not bind, and halving it hands back the same subproblem and the same
+    rejected candidate (a warm re-plan of the nominal closed loop solved one subproblem four times so) -- and
+    shrinks by ``min(1/2, sqrt((1 - rho_shrink) / (1 - rho)))``: the model error ``J - L`` of a linearisation
+    grows with the square of the step, so that is the step at which the ratio would have reached ``rho_shrink``
+    (a lured step at ``rho = -1600`` goes to ~2 % of its length in one rejection instead of six halvings).
+    Growth needs a step the radius bound (over half of it).  Guarded by
+    ``tests/unit/gnc/guidance/test_warm_replan.py``."""
+    r_min = s.trust_radius_min if r_min is None else r_min
+    if step is None:
+        if not accepted or rho < s.rho_shrink:
+            return max(radius / 2.0, r_min)
+        if rho > s.rho_grow:
+            return min(radius * 2.0, s.trust_radius_max)
+        return radius
     if not accepted or rho < s.rho_shrink:
-        return max(radius / 2.0, s.trust_radius_min)
-    if rho > s.rho_grow:
+        f = min(0.5, float(np.sqrt((1.0 - s.rho_shrink) / (1.0 - rho)))) if np.isfinite(rho) else 0.5
+        return max(min(radius, step) * f, r_min)
+    if rho > s.rho_grow and step > 0.5 * radius:
         return min(radius * 2.0, s.trust_radius_max)
     return radius
 
@@ -171,6 +191,27 @@ def stationary(s, ptr: bool, step: float, dsig: float, weight: float) -> bool:
         f = max(1.0, weight / s.ptr_weight)
         return step * f < s.tol_step and dsig * f < s.tol_sigma
     return step < s.tol_step and dsig < s.tol_sigma and step < 0.5 * weight
+
+
+def stationary_cost(s, cost_ref: float, cost_model: float, cost_new: float, weight: float) -> bool:
+    """PTR: the cost half of stationarity (the step half is :func:`stationary`).  An accepted step whose change
+    of the case's cost -- predicted by the subproblem (``cost_ref - cost_model``) and actual (``cost_ref -
+    cost_new``) -- is under ``ptr_tol_cost`` of the cost (scaled, floor 1e-3), measured at the nominal weight:
+    the change a linear cost gets under ``w |dz|^2`` is ``|g|^2 / 2w``, so it is scaled by ``max(1, w /
+    ptr_weight)`` (a stiff weight cannot fake it; a looser one only over-states it).  This is the first-order
+    stationarity of SCvx (Mao et al. 2018: the predicted change under a tolerance) in the cost's own units; the
+    step test alone also waits for iterates that slide along directions the cost does not see (the
+    non-dimensional minimum time: 10 iterations of steps 4e-2 -> 2e-3 at t_f 3.7082 -> 3.7081).  The caller
+    requires both plans feasible to ``tol_virtual``.  0 disables it.  Guarded by
+    ``tests/unit/gnc/guidance/test_ptr_stationarity.py``."""
+    if s.ptr_tol_cost <= 0.0:
+        return False
+    change = max(abs(cost_ref - cost_model), abs(cost_ref - cost_new)) * max(1.0, weight / s.ptr_weight)
+    return change < s.ptr_tol_cost * max(abs(cost_ref), COST_FLOOR)
+
+
+# scaled cost under which ptr_tol_cost is absolute (stationary_cost): a cost that is ~0 at its optimum
+COST_FLOOR = 1e-3
 
 
 def write_cost(pr, inst, Xh, Uh, U, sigma, Gamma, radius, ptr: bool) -> None:
