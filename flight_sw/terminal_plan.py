@@ -26,11 +26,14 @@ hand-over.
 
 **A plan that diverges hands back to the law** (``terminal-plan-abandoned``), its burn lit: when the body tilts
 beyond the plan's cone by more than the gimbal range plus :attr:`TerminalPlans.TILT_SLACK_DEG` -- no thrust
-direction the plan asks for is then within reach of the engine, the attitude is no longer following it.  A
-re-plan refused while a plan is flown (it climbs, or no landing within T_max) keeps the plan in force and is
-recorded (``terminal-plan-failed``): handing back to the law there was measured worse on the default envelope
-grid (points 7, 34, 42: 33 m / 2.1 m/s, 49 m / 1.5 m/s, 0.4 m landed became 98 m / 10.5 m/s, 273 m / 23 m/s,
-13 m), even where the law judged the state landable.
+direction the plan asks for is then within reach of the engine, the attitude is no longer following it -- or
+when a re-plan from the flown state is refused because every landing from it climbs: the vehicle has stopped
+above its plan, and flying the old plan on from there open loop is how the Fig. 9 flight lost control (with
+the warm re-plans of 3055bfe; handed to the law there, it lands soft 34 m off).  A re-plan refused because no
+landing exists within T_max keeps the plan in force (``terminal-plan-failed``): the vehicle falls faster than
+any plan can stop, and the law, within its smaller share, can do no better -- handing back there was measured
+worse on the default envelope grid (points 7 and 42: 33 m / 2.1 m/s and 0.4 m landed became 98 m /
+10.5 m/s and 13 m).
 
 A failed first solve leaves no plan (the law flies); the solve runs off the control tick.
 """
@@ -183,6 +186,7 @@ class TerminalPlans:
             return None
         self.due = False
         lc = self.planner
+        climbs0 = lc.failures["climbs"]
         for share in self.SHARES:             # the margin first; a state behind the plan may need all of T_max
             lc.thrust_fraction = share
             ok = lc.plan(float(s[S_T]), s[S_X:S_X_END], "landing-error")
@@ -196,6 +200,9 @@ class TerminalPlans:
                             f"share {self.SHARES[0]:.2f}")
             lc.table.clear()
             return {"t_s": t, "event": "terminal-plan-refused", "message": self.refused}
+        if not ok and self.flown and lc.failures["climbs"] > climbs0:
+            # the vehicle stopped above its plan: the law's final descent lands it (module docstring)
+            self._abandon(t, f"re-plan refused: {lc.last_message}")
         if ok and lc.reachable is False and not self.out_of_reach:
             self.out_of_reach = (f"pad out of reach (terminal LCvx plan): nearest reachable point "
                                  f"{np.hypot(*lc.site_yz_m):.0f} m from the pad")

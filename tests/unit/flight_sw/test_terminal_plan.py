@@ -174,12 +174,22 @@ def test_a_flown_plan_whose_body_tilts_beyond_its_cone_hands_back_to_the_law_wit
     assert ctl.calls[-1] == "law" and not tp.due
 
 
-def test_a_refused_re_plan_of_a_flown_plan_keeps_the_plan_in_force_and_is_recorded(problem):
+def test_a_re_plan_refused_because_it_climbs_hands_back_to_the_law(problem):
     tp, ctl = _flying(problem)
     m, r, v = HANDOVER
     climbing = _sample(46.6, m, (75.0, 200.0, 0.0), (3.0, -40.0, 0.0))   # stopped high beside its plan
     tp.tick(46.6, climbing, ctl)
     assert tp.due
-    assert tp.run_due(climbing)["event"] == "terminal-plan-failed" and "climbs" in tp.planner.last_message
+    assert tp.run_due(climbing)["event"] == "terminal-plan-failed" and "climbs" in tp.abandoned
     tp.tick(46.61, climbing, ctl)
-    assert ctl.calls[-1] == "plan" and not tp.abandoned and not tp.events and not ctl.terminal_ignited
+    assert ctl.calls[-1] == "law" and ctl.terminal_ignited and not tp.due
+
+
+def test_a_re_plan_refused_because_no_landing_exists_keeps_the_plan_in_force(problem):
+    tp, ctl = _flying(problem)
+    m, r, v = HANDOVER
+    falling = _sample(46.6, m, (60.0, 5.0, 0.0), (-120.0, 0.0, 0.0))   # too fast to stop even at T_max
+    tp.tick(46.6, falling, ctl)
+    assert tp.run_due(falling)["event"] == "terminal-plan-failed" and "no landing" in tp.planner.last_message
+    tp.tick(46.61, falling, ctl)
+    assert ctl.calls[-1] == "plan" and not tp.abandoned and not tp.events
