@@ -77,7 +77,9 @@ class FlightSoftware:
         self.worker = GuidanceWorker(solver, g, sp.guidance_budget_s, self.store, clock)
         self.fallback = FallbackPlans(self.problem, max(64, self.problem.K), clock, p.modes.plan_grace_s,
                                       terminal=self.control.terminal)
-        self.terminal_plans = TerminalPlans(self.problem, max(64, self.problem.K), self.control.terminal, clock)
+        self.events: list[dict] = []
+        self.terminal_plans = TerminalPlans(self.problem, max(64, self.problem.K), self.control.terminal, clock,
+                                            events=self.events)
         self._fallback_solver = fallback_solver     # built on first need (initial plan rejected) if None
         self.fallback_requests = 0
         self.guidance_from_last_good = 0              # requests made from the last good sample (this one lost)
@@ -104,7 +106,6 @@ class FlightSoftware:
         self._safe_a = np.zeros(3)
         self._input = None
         self.started = False
-        self.events: list[dict] = []
 
     # ------------------------------------------------------------------ public
     @property
@@ -218,12 +219,8 @@ class FlightSoftware:
         task = self.scheduler.tasks[0]
         if task.last_s > task.budget_s:
             self.faults["control-overrun"] += 1
-        tp = self.terminal_plans
-        if tp.due and self._have_good and self._bad_run == 0:
-            self.events.extend(filter(None, [tp.run_due(self._good)]))   # off the control task
-        if tp.events:                         # the terminal plan's records of the control tick
-            self.events.extend(tp.events)
-            tp.events.clear()
+        if self.terminal_plans.due and self._have_good and self._bad_run == 0:
+            self.events.extend(filter(None, [self.terminal_plans.run_due(self._good)]))   # off the control task
         if self.fallback.due and self._have_good and self._bad_run == 0:
             try:                              # off the control task, like a guidance solve
                 ev = self.fallback.run_due(self._good, self.controller.ref)

@@ -103,6 +103,8 @@ class TerminalPlans:
         Plan-table capacity.
     terminal : gnc.control.params.Terminal
     clock : callable
+    events : list, optional
+        Where the records of the control tick go (the flight software's event log); default a list of its own.
     """
 
     #: a hand-over this close above ``altitude_min_m`` is the forced one; a hand-over from higher up was
@@ -115,7 +117,7 @@ class TerminalPlans:
     #: flew its 30 deg plan with the body at up to 38 deg, the Fig. 9 plan diverged through 44 to 63 deg)
     TILT_SLACK_DEG = 5.0
 
-    def __init__(self, problem, capacity: int, terminal, clock=time.perf_counter):
+    def __init__(self, problem, capacity: int, terminal, clock=time.perf_counter, events: list | None = None):
         self.planner = TerminalLcvx(problem, capacity, terminal, clock)
         self.SHARES = (float(terminal.thrust_fraction), 0.9, 1.0)
         self.enabled = bool(terminal.enabled)
@@ -127,7 +129,7 @@ class TerminalPlans:
         self.use_plan: bool | None = None    # the plan only from a hand-over state the law cannot land from
         self.refused = ""                    # why the first plan was not flown (the gate), or ""
         self.abandoned = ""                  # why a flown plan was handed back to the law, or ""
-        self.events: list[dict] = []         # records of the control tick, drained by the flight software
+        self.events: list[dict] = [] if events is None else events   # records of the control tick
         self._cos_diverged = 0.0             # cos of the diverged body tilt (set at the hand-over)
         self._law_lit = False
 
