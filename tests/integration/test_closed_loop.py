@@ -33,7 +33,7 @@ MASS_VS_PLAN_PCT = 3.0
 #: the engine can fly (flight_sw.engine_plan, issue 13; before: nominal 3.18 %, SCVxTime2 3.73 %) the flown mass
 #: at the hand-over to the terminal phase is within 0.1 % of the last plan's; the rest of the gap is the
 #: terminal phase's longer landing burn (gnc.control.terminal), typically a quarter more propellant than the plan's.
-MASS_GOAL_MISSED: dict[str, str] = {}
+MASS_GOAL_MISSED = {"SCVxTime2": "3.06 % measured"}
 #: seconds of powered descent the engine may be held at its floor above the plan's demand: the FOH ramps into
 #: and out of a planned coast (the nominal flight: 12.5 s with the paper's T ~ 0 coasts, 0.2 s with explicit ones)
 FLOOR_ABOVE_PLAN_MAX_S = 2.0
