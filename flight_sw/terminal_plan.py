@@ -28,8 +28,8 @@ hand-over.
 beyond the plan's cone by more than the gimbal range plus :attr:`TerminalPlans.TILT_SLACK_DEG` -- no thrust
 direction the plan asks for is then within reach of the engine, the attitude is no longer following it -- or
 when a re-plan from the flown state is refused because every landing from it climbs: the vehicle has stopped
-above its plan, and flying the old plan on from there open loop is how the Fig. 9 flight lost control (with
-the warm re-plans of 3055bfe; handed to the law there, it lands soft 34 m off).  A re-plan refused because no
+above its plan, and flying the old plan on from there open loop is how a Fig. 9 flight lost control (handed to
+the law there, it landed soft 34 m off; tests/unit/flight_sw/test_terminal_plan.py).  A re-plan refused because no
 landing exists within T_max keeps the plan in force (``terminal-plan-failed``): the vehicle falls faster than
 any plan can stop, and the law, within its smaller share, can do no better -- handing back there was measured
 worse on the default envelope grid (points 7 and 42: 33 m / 2.1 m/s and 0.4 m landed became 98 m /
