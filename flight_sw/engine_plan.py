@@ -44,6 +44,7 @@ import time
 import numpy as np
 
 from gnc.guidance.problem import trajectory_cost
+from gnc.guidance.records import make_result
 from gnc.guidance.thrust_schedule import ThrustSchedule
 
 __all__ = ["EngineAwareGuidance", "choose_windows", "held_nodes", "switch_in_hold", "COST_TIE"]
@@ -72,6 +73,8 @@ REUSE_WINDOWS = False
 COAST_DETECT = 0.5
 
 
+#: status of the result of a request not solved (:func:`switch_in_hold`: no plan, the reason in ``engine_plan``)
+NOT_SOLVED = "not-solved"
 #: time step of the prediction of switch_in_hold (s)
 SWITCH_DT_S = 0.05
 
@@ -228,11 +231,11 @@ class EngineAwareGuidance:
                                {"rule": "lit, no relight left: the floor on every node"})
         sigma0 = float(reference[2]) if reference is not None else pr.scenario.tof_guess_s
         if reference is not None:
-            why = switch_in_hold(np.linalg.norm(reference[1], axis=1),
-                                 ThrustSchedule.lit_throughout(K).floor_n(pr, reference[0]), sigma0, st)
+            why = switch_in_hold(self._band[1], ThrustSchedule.lit_throughout(K).floor_n(pr, reference[0]), sigma0, st)
             if why:               # the worker rejects it (guidance_task: engine-switch), the active plan stays
                 self.last_choice = {"rule": "engine switch in the hold", "chosen": "none", "engine_switch": why}
-                return _not_solved(K, self.last_choice)
+                return self._tag(make_result(pr, NOT_SOLVED, why, None, [], time.perf_counter(), math.nan, {},
+                                             pr.settings.algorithm), None, self.last_choice)
         k0 = held_nodes(st.hold_s, sigma0, K)
         if REUSE_WINDOWS and reference is not None and engine_signature(st) == self._explored:
             kept = self._solve(self.active_schedule(reference, k0), x0, q0_fixed, reference, budget_s, kw,
@@ -325,15 +328,6 @@ class EngineAwareGuidance:
 def engine_signature(st) -> tuple:
     """What of the engine's state decides the candidate schedules: lit or not, and the coasts left."""
     return (bool(st.lit), int(st.coasts_max))
-
-
-def _not_solved(K: int, info: dict):
-    """The result of a request not solved (:func:`switch_in_hold`): no plan, the reason in ``engine_plan``."""
-    from types import SimpleNamespace
-    nan = np.full((K, 1), np.nan)
-    return SimpleNamespace(status="not-solved", message=info["engine_switch"], X=nan, U=nan,
-                           t_s=np.full(K, np.nan), sigma_s=math.nan, Gamma=None, iterations=0,
-                           final_mass_kg=math.nan, history=[], thrust_schedule=None, engine_plan=info)
 
 
 def _usable(r) -> bool:
