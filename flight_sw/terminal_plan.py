@@ -35,6 +35,16 @@ any plan can stop, and the law, within its smaller share, can do no better -- ha
 worse on the default envelope grid (points 7 and 42: 33 m / 2.1 m/s and 0.4 m landed became 98 m /
 10.5 m/s and 13 m).
 
+**A forced hand-over flown by the law starts its burn lit** (landable, or its plan refused;
+:meth:`TerminalPlans._light_law`; tests/unit/flight_sw/test_terminal_plan.py): the plan reached the floor in
+its landing burn, and the law's coast sub-phase -- engine first into the flow at the floor's thrust until the
+constant deceleration needs its share -- would undo that braking and leave the ignition, its attitude swing
+(coast into the flow, burn within the tilt cone) and the switch of the fins for the last few hundred metres.
+On the default envelope grid the law coasted 2-3.5 s from 500 m, 189 m off (points 5 and 40: 497 -> 355 m,
+falling 74 -> 82 m/s), lit the burn for the divert, swung at 20-34 deg/s, overshot the pad, declared it out of
+reach and lost control in safe mode; lit from the hand-over both land (2.0 and 0.9 m).  A hand-over from higher
+up keeps the coast: there the suicide burn is the propellant-saving one.
+
 A failed first solve leaves no plan (the law flies); the solve runs off the control tick.
 """
 from __future__ import annotations
@@ -127,6 +137,7 @@ class TerminalPlans:
         self.handed_to_law = False
         self.out_of_reach = ""
         self.use_plan: bool | None = None    # the plan only from a hand-over state the law cannot land from
+        self.forced = False                  # the hand-over was the forced one (the plan reached the floor)
         self.refused = ""                    # why the first plan was not flown (the gate), or ""
         self.abandoned = ""                  # why a flown plan was handed back to the law, or ""
         self.events: list[dict] = [] if events is None else events   # records of the control tick
@@ -138,11 +149,13 @@ class TerminalPlans:
         or the law."""
         lc = self.planner
         if self.use_plan is None:             # decided once, at the hand-over: only a forced one (the plan
-            forced = s[S_R] <= ctl.control.terminal.altitude_min_m + self.FORCED_MARGIN_M   # reached the floor)
-            self.use_plan = bool(self.enabled and forced and not ctl.terminal_landable(s))
+            self.forced = s[S_R] <= ctl.control.terminal.altitude_min_m + self.FORCED_MARGIN_M   # reached the floor)
+            self.use_plan = bool(self.enabled and self.forced and not ctl.terminal_landable(s))
             self._cos_diverged = math.cos(math.radians(min(
                 TerminalLcvx.TILT_MAX_DEG + ctl.control.allocation.gimbal_limit_deg + self.TILT_SLACK_DEG, 90.0)))
         if not self.use_plan:
+            if self.forced and not self._law_lit:
+                self._light_law(ctl)          # the plan's landing burn goes on: no coast (module docstring)
             return ctl.tick_terminal(s)
         if self.flown and not self.handed_to_law and self._body_up(s) < self._cos_diverged:
             self._abandon(t, f"body tilt {math.degrees(math.acos(max(-1.0, min(1.0, self._body_up(s))))):.0f} deg "
@@ -160,9 +173,13 @@ class TerminalPlans:
         if self.flown and not self.handed_to_law:
             self._hand_to_law()
         if self.handed_to_law and not self._law_lit:
-            self._law_lit = True
-            ctl.terminal_ignited = True       # the law takes over with its burn lit (no coast this low)
+            self._light_law(ctl)              # the law takes over with its burn lit (no coast this low)
         return ctl.tick_terminal(s)
+
+    def _light_law(self, ctl) -> None:
+        """The law flies on with its burn lit from this tick (its coast sub-phase skipped), once."""
+        self._law_lit = True
+        ctl.terminal_ignited = True
 
     @staticmethod
     def _body_up(s: np.ndarray) -> float:

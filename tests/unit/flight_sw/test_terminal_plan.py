@@ -94,6 +94,35 @@ def test_a_landable_handover_is_flown_by_the_law_and_never_planned(problem):
         tp.tick(s[0], s, ctl)
         assert tp.run_due(s) is None
     assert ctl.calls == ["law"] * 5 and not tp.planner.has_plan
+    assert not ctl.terminal_ignited            # from 1 km the law keeps its coast before its own burn
+
+
+# envelope point 5 at its forced hand-over: 189 m off, sliding 34.6 m/s towards the pad, -73.7 m/s, in the
+# plan's landing burn; the law judges it landable
+POINT5_HANDOVER = (8436.0, (496.7, -189.0, -13.0), (-73.7, 34.6, 0.0))
+
+
+def test_a_landable_forced_handover_is_flown_by_the_law_with_its_burn_lit_from_the_first_tick(problem):
+    tp, ctl = TerminalPlans(problem, 64, TERM), _Ctl(landable=True)
+    s = _sample(66.16, *POINT5_HANDOVER)
+    assert s[2] <= TERM.altitude_min_m + TerminalPlans.FORCED_MARGIN_M
+    tp.tick(66.16, s, ctl)
+    assert ctl.calls == ["law"] and ctl.terminal_ignited and tp.forced and tp.use_plan is False
+    assert tp.run_due(s) is None and not tp.planner.has_plan
+    ctl.terminal_ignited = False               # the law's own choice from then on (it may still go back to coast)
+    tp.tick(66.17, s, ctl)
+    assert ctl.calls == ["law"] * 2 and not ctl.terminal_ignited
+
+
+def test_a_handover_refused_its_plan_is_flown_by_the_law_with_its_burn_lit(problem):
+    tp, ctl = TerminalPlans(problem, 64, TERM), _Ctl(landable=False)
+    m, r, v = FIG9_HANDOVER
+    s = _sample(72.04, m, r, v)
+    tp.tick(72.04, s, ctl)
+    assert ctl.calls == ["law"] and not ctl.terminal_ignited       # the plan is due: not yet the law's flight
+    assert tp.run_due(s)["event"] == "terminal-plan-refused"
+    tp.tick(72.05, s, ctl)
+    assert ctl.calls == ["law"] * 2 and ctl.terminal_ignited
 
 
 def test_an_unlandable_handover_from_higher_up_than_the_floor_stays_with_the_law(problem):
