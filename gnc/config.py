@@ -271,6 +271,10 @@ class Guidance:
     # (continuous, the cone opening over stc_trigger_margin Q_max below Q_max: gnc.guidance.aoa)
     stc_form: str = "latched"
     stc_buffer_weight: float = 1.0e3   # penalty on the STC virtual buffer (keeps subproblems feasible)
+    # cold solves whose start is already above Q_max (Eq. 10 active from the first node): solve first with the
+    # trigger at the start's dynamic pressure, then x this ratio per stage down to Q_max, each stage warm-started
+    # from the last (gnc.guidance.continuation; 0: off, one solve at Q_max)
+    stc_continuation_ratio: float = 0.0
     integration_substeps: int = 10     # RK4 steps per interval of the FOH discretisation
     # Lossless Time/Mass cases: Gamma enters no cost, so nothing keeps Gamma = |T| (Eq. 27 slack) -- a small
     # price on int Gamma dt makes the relaxation tight without moving the optimum measurably
@@ -313,6 +317,7 @@ class Guidance:
                  "ptr: need ptr_weight_factor >= 1 and 0 < ptr_fidelity_relax <= ptr_fidelity_max")
         require(self.stc_latch_after >= 0 and 0 <= self.stc_trigger_margin < 1,
                  "stc_latch_after must be >= 0 and stc_trigger_margin in [0, 1)")
+        require(0.0 <= self.stc_continuation_ratio < 1.0, "stc_continuation_ratio: must be in [0, 1)")
         require(self.integration_substeps >= 1, "integration_substeps: must be >= 1")
         require(self.lossless_gap_weight >= 0, "lossless_gap_weight: must be >= 0")
         require(self.solver_method in ("qdldl", "faer"),

@@ -21,19 +21,14 @@ against the subproblem's prediction ``L(z) = cost(z) + w_nu |nu|_2 + w_beta sum 
   (rejected candidates discarded), its own fixed scaling and stall rule: it reproduces the Table 1 runs of
   earlier versions bit for bit.
 
-PTR's convergence means stationarity *and* feasibility: the last accepted step under ``tol_step`` (scaled,
-``max_k |dx_k| + |du_k|``, measured at the nominal weight) and ``tol_sigma`` (relative) -- or, between two plans
-feasible to ``tol_virtual``, its change of the case's cost, predicted and actual, under ``ptr_tol_cost`` of the
-cost at the nominal weight (:func:`.trust.stationary_cost`) -- *and* the plan's worst
-re-integrated defect -- each interval's nonlinear flow under the FOH control from its first node against the
-next node, relative to the problem's own scales -- under ``tol_virtual``, with no node above the Q trigger left
-unbounded.  A stall is never "converged" (``tests/integration/test_guidance_ptr.py``).  The other endings are
-``max-iterations``, ``budget-exceeded`` (Clarabel's ``time_limit`` is set from what is left), ``solver-failed``
-and ``invalid-input``.  Every result carries its worst re-integrated defect (``reintegration_defect``).
-
-Aero-aware guidance (Eq. 31): ``c_ax`` per node is evaluated on the reference and held fixed while the loop
-converges; it is then re-evaluated on the converged trajectory, and the loop goes on until it moves by less
-than ``tol_cax`` (a fixed point of Eq. 31).
+PTR's convergence means stationarity *and* feasibility: the last accepted step under ``tol_step`` (scaled, at
+the nominal weight) and ``tol_sigma`` (relative) -- or, between two plans feasible to ``tol_virtual``, a change of
+the case's cost, predicted and actual, under ``ptr_tol_cost`` of it (:func:`.trust.stationary_cost`) -- *and*
+the worst re-integrated defect (relative to the problem's scales) under ``tol_virtual``, no node above the Q
+trigger left unbounded.  A stall is never "converged" (``tests/integration/test_guidance_ptr.py``).  Other
+endings: ``max-iterations``, ``budget-exceeded``, ``solver-failed``, ``invalid-input``.  A cold solve from above
+Q_max runs through the AoA continuation of :mod:`.continuation`.  Aero-aware guidance (Eq. 31): ``c_ax`` per node
+is held while the loop converges, then re-evaluated on the plan until it moves by under ``tol_cax``.
 """
 from __future__ import annotations
 
@@ -45,6 +40,7 @@ from gnc.guidance.aoa import aoa_band_linearisation
 from gnc.guidance.correction import SecondOrderCorrection
 from gnc.guidance.discretize import Workspace, discretize
 from gnc.guidance.exposed import ExposedSubproblem
+from gnc.guidance.continuation import aoa_stages, solve_continued
 from gnc.guidance.problem import (GuidanceProblem, aoa_linearisation, objective, objective_model, stc_linearisation,
                                   usage)
 from gnc.guidance.records import (STATUSES, GuidanceResult, IterationRecord, Subproblem, SubSolution,  # noqa: F401
@@ -90,10 +86,11 @@ class SCvxGuidance(ExposedSubproblem):
         self._dX, self._dU = np.empty((K, NX)), np.empty((K, NU))
         # PTR: the last step and the accepted one before it (scaled X, U, sigma), for their alignment
         self._dz, self._dz_prev = np.zeros(K * (NX + NU) + 1), np.zeros(K * (NX + NU) + 1)
-        self._nx, self._nu = np.empty(K), np.empty(K)
-        # PTR: steps are measured in the metric of the trust region (gnc.guidance.trust.trust_metric)
+        self._nx, self._nu, self._h_pos = np.empty(K), np.empty(K), np.empty(K)
+        # PTR: steps measured in the trust region's metric (trust.trust_metric)
         self._sqrt_mu = np.sqrt(trust_metric(problem.settings, K)[K * NX:-1].reshape(K, NU))
-        self._h_pos = np.empty(K)
+        # Eq. 10's trigger and the paper loop's second-order correction (both moved by .continuation's stages)
+        self.q_max_pa, self.paper_second_order = problem.scenario.q_max_pa, False
         self._t_lo = np.empty(K)       # per-node thrust lower bound (scaled), Eq. 12 / 18
         self._sig_bounds, self._schedule = (0.0, np.inf), None   # ... and this solve's ThrustSchedule
         self._traj = [TrajectoryBuffer(K, problem.case.lossless), TrajectoryBuffer(K, problem.case.lossless)]
@@ -102,8 +99,7 @@ class SCvxGuidance(ExposedSubproblem):
         # solver backend: None = our assembled Clarabel problem; else callable(Subproblem, tol, time_left_s)
         # -> SubSolution (the CVXPY baselines of bench/ plug in here and run the very same loop)
         self.subsolver = None
-        # observer: callable(iteration, make_snapshot, tol, SubSolution), e.g. to replay subproblems
-        self.on_subproblem = None
+        self.on_subproblem = None   # observer: callable(iteration, make_snapshot, tol, SubSolution), e.g. replays
         self._compile_kernels()
 
     @property
@@ -144,17 +140,17 @@ class SCvxGuidance(ExposedSubproblem):
         sc = pr.scenario
         cos_a = np.cos(np.radians(sc.alpha_max_deg))
         if self.algorithm != "paper" and pr.settings.stc_form == "band":
-            aoa_band_linearisation(X, self._atm, sc.q_max_pa, pr.settings.stc_trigger_margin, cos_a, pr.stc_scale,
+            aoa_band_linearisation(X, self._atm, self.q_max_pa, pr.settings.stc_trigger_margin, cos_a, pr.stc_scale,
                                    self.dx, self._stc_coef, self._stc_b, hout)
         elif self.algorithm != "paper":
-            q_trig = sc.q_max_pa * (1.0 - pr.settings.stc_trigger_margin)
-            aoa_linearisation(X, self._atm, sc.q_max_pa, q_trig, cos_a, pr.stc_scale, self.dx,
+            q_trig = self.q_max_pa * (1.0 - pr.settings.stc_trigger_margin)
+            aoa_linearisation(X, self._atm, self.q_max_pa, q_trig, cos_a, pr.stc_scale, self.dx,
                               self._active if candidate else self._latched, not candidate, self._stc_coef,
                               self._stc_b, hout, self._trig_cand if candidate else self._trig)
             if not candidate:
                 np.maximum(self._latched, self._trig, out=self._active)
         else:
-            stc_linearisation(X, self._atm, sc.q_max_pa, cos_a, pr.stc_scale, self.dx, self._stc_coef,
+            stc_linearisation(X, self._atm, self.q_max_pa, cos_a, pr.stc_scale, self.dx, self._stc_coef,
                               self._stc_b, hout)
 
     def _merit(self, X, U, sigma, Gamma, ws, h_stc) -> tuple[float, float, float]:
@@ -267,7 +263,8 @@ class SCvxGuidance(ExposedSubproblem):
     @guarded_solve      # every input validated first; never raises on input (gnc/guidance/validation.py)
     def solve(self, x0: np.ndarray, q0_fixed: bool = False, reference=None, budget_s: float | None = None,
               xf: np.ndarray | None = None, thrust_schedule=PROBLEM_SCHEDULE) -> GuidanceResult:
-        """Run the loop from ``x0`` (physical, 14) to ``xf`` (default the scenario's).
+        """Run the loop from ``x0`` (physical, 14) to ``xf`` (default the scenario's); a cold solve from above
+        Q_max that fails is rescued by the AoA continuation of :mod:`.continuation`.
 
         Parameters
         ----------
@@ -280,6 +277,12 @@ class SCvxGuidance(ExposedSubproblem):
         -------
         GuidanceResult
         """
+        if reference is None and (stages := aoa_stages(self.problem, x0)):
+            return solve_continued(self, stages, x0, q0_fixed, budget_s, xf, thrust_schedule)
+        return self.solve_once(x0, q0_fixed, reference, budget_s, xf, thrust_schedule)
+
+    def solve_once(self, x0, q0_fixed=False, reference=None, budget_s=None, xf=None, thrust_schedule=PROBLEM_SCHEDULE):
+        """One run of the loop at the trigger ``q_max_pa`` (:meth:`solve`'s arguments)."""
         t_start = time.perf_counter()
         pr = self.problem
         s = pr.settings
@@ -336,9 +339,8 @@ class SCvxGuidance(ExposedSubproblem):
                 J_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)[0]
             t_asm = time.perf_counter() - t0
             t0 = time.perf_counter()
-            # far from convergence a loose subproblem is enough; the last iterations are solved tightly.  A PTR
-            # warm start is near convergence from its first subproblem: solved tightly (a 1e-4 gap there allows
-            # steps of ~1e-2 under a unit weight and the restart walks; test_guidance_ptr.py warm restart)
+            # loose subproblems far from convergence; tight near it and from a PTR warm start (a 1e-4 gap there
+            # allows steps of ~1e-2 under a unit weight and the restart walks; test_guidance_ptr.py warm restart)
             far = bool(history) and history[-1].step > s.coarse_step_factor * s.tol_step
             first_coarse = not history and not (ptr and reference is not None)
             tol = s.solver_tol_coarse if far or first_coarse else s.solver_tol
@@ -375,7 +377,7 @@ class SCvxGuidance(ExposedSubproblem):
             t_disc_c = time.perf_counter() - t0
             self._stc(Xc, self._stc_h_cand, candidate=True)
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
-            if ptr and s.ptr_second_order and dmax >= s.tol_virtual and self.subsolver is None:
+            if (ptr or self.paper_second_order) and s.ptr_second_order and dmax >= s.tol_virtual and not self.subsolver:
                 t0 = time.perf_counter()
                 soc = self._second_order(inst, ws_ref, ws_cand, (Xc, Uc, sig_c), dmax, tol,
                                          budget - (time.perf_counter() - t_start))
@@ -444,5 +446,5 @@ class SCvxGuidance(ExposedSubproblem):
                             history, t_start, ws_ref)
 
     def _result(self, status, msg, traj, history, t_start, ws=None) -> GuidanceResult:
-        defect, per = (float("nan"), {}) if traj is None else reintegration_defects(ws, traj[0], self.dx)
-        return make_result(self.problem, status, msg, traj, history, t_start, defect, per, self.algorithm)
+        d, per = (float("nan"), {}) if traj is None else reintegration_defects(ws, traj[0], self.dx)
+        return make_result(self.problem, status, msg, traj, history, t_start, d, per, self.algorithm)
