@@ -28,6 +28,9 @@ __all__ = ["aoa_stages", "solve_continued"]
 
 # a stage within this factor of Q_max is not worth its own solve: the final stage takes it
 MERGE_FACTOR = 2.0
+# in the rescue the dynamics are hard and Eq. 10 is the soft constraint: w_nu at least this times the AoA
+# buffer's price (weight set 2's own ratio, 1e5 / 1e3; set 1's 1e3 / 1e3 stalls on plans with virtual control)
+RESCUE_NU_OVER_STC = 100.0
 
 
 def aoa_stages(problem, x0: np.ndarray) -> tuple[float, ...]:
@@ -70,6 +73,7 @@ def solve_continued(guidance, stages, x0, q0_fixed, budget_s, xf, thrust_schedul
     ref, res, res_q = None, None, None
     try:
         guidance.paper_second_order = True
+        pr.nu_weight_floor = RESCUE_NU_OVER_STC * pr.settings.stc_buffer_weight
         for q in tuple(stages) + (q_final,):
             left = budget - (time.perf_counter() - t_start)
             if left <= 0.0:
@@ -82,7 +86,7 @@ def solve_continued(guidance, stages, x0, q0_fixed, budget_s, xf, thrust_schedul
             finite = res.X.size and bool(np.all(np.isfinite(res.X)))
             ref = (res.X, res.U, res.sigma_s) if finite else None
     finally:
-        guidance.q_max_pa, guidance.paper_second_order = q_final, False
+        guidance.q_max_pa, guidance.paper_second_order, pr.nu_weight_floor = q_final, False, 0.0
     best = res if res is not None and res.converged and res_q == q_final else direct
     timing = {k: sum(getattr(h, f"t_{k}_s") for h in history) for k in ("discretize", "assemble", "solve", "clarabel")}
     timing["total"] = time.perf_counter() - t_start

@@ -55,6 +55,8 @@ class GuidanceProblem:
     consts: ProblemConstants = field(init=False)
     # per-node lit / coast bounds (gnc.guidance.thrust_schedule.ThrustSchedule); None: Eq. 12's own
     thrust_schedule: object = field(default=None, init=False, repr=False, compare=False)
+    # floor on the paper loop's virtual-control weight w_nu (gnc.guidance.continuation's rescue raises it)
+    nu_weight_floor: float = field(default=0.0, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if self.K < 3:

@@ -83,14 +83,15 @@ class TrustRegionInstance(SolverInstance):
 
 
 def virtual_control_weight(pr) -> float:
-    """Price ``w_nu`` of the virtual control (Eq. 20) in the subproblem and the merit.  Paper: the case's weight
-    set (Table 1).  PTR: its own ``ptr_w_nu`` -- the weight sets are parameters of the paper's algorithm (PTR
-    ignores their w_Delta, w_sigma), and set 2's w_nu = 1e5 left the quadratic trust region 8/8 unconverged
-    where 1e3 converges them (measured on Table 2; 0 keeps the set's)."""
+    """Price ``w_nu`` of the virtual control (Eq. 20) in the subproblem and the merit. Paper: the case's weight
+    set (Table 1), raised to ``pr.nu_weight_floor`` in a continuation rescue. PTR: its own ``ptr_w_nu`` -- the
+    weight sets are parameters of the paper's algorithm (PTR ignores their w_Delta, w_sigma), and set 2's w_nu =
+    1e5 left the quadratic trust region 8/8 unconverged where 1e3 converges them (measured on Table 2; 0 keeps the
+    set's)."""
     s = pr.settings
     if s.algorithm == "ptr" and s.ptr_w_nu > 0.0:
         return s.ptr_w_nu
-    return pr.weights.w_nu
+    return max(pr.weights.w_nu, pr.nu_weight_floor)
 
 
 def stc_weight(pr) -> float:

@@ -85,11 +85,11 @@ def test_bad_dispersions_file_names_the_field(tmp_path, capsys):
 
 
 def _start(out: Path, runs: int):
-    # 0.6 s a run on 2 workers: after the third run the test has ~3 s to send its signal before the last of the
-    # 14 ends (0.25 s left 1.4 s, which a starved test process missed under load: the campaign had finished)
+    # 1 s a run on 2 workers: after the third run the test has ~5 s to send its signal before the last of the
+    # 14 ends (0.25 s and 0.6 s left 1.4 s and 3 s, which a starved test process missed at load 3.4: finished)
     return subprocess.Popen(_cli("--runs", str(runs), "--workers", "2", "--run-function", SYN, "--no-plots",
                                  "--out", str(out)),
-                            env=_env(RLV_MC_TEST_SLEEP_S="0.6"), cwd=ROOT, stdout=subprocess.PIPE,
+                            env=_env(RLV_MC_TEST_SLEEP_S="1.0"), cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, start_new_session=True)
 
 

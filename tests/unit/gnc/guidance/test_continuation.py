@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from gnc.guidance.continuation import MERGE_FACTOR, aoa_stages
+from gnc.guidance.continuation import MERGE_FACTOR, RESCUE_NU_OVER_STC, aoa_stages
 from gnc.guidance.problem import GuidanceProblem, constraint_violations, dynamic_pressure
 from gnc.guidance.scvx import SCvxGuidance
+from gnc.guidance.trust import virtual_control_weight
 
 Q_FSW = 3000.0     # the flight software's Eq. 10 trigger (flight_sw/data/fsw.toml)
 
@@ -57,11 +58,22 @@ def test_a_failed_cold_solve_is_rescued_to_a_plan_that_satisfies_eq_10_at_q_max(
     res = g.solve(x0, budget_s=1e3)
     assert res.converged, res.message
     assert g.q_max_pa == Q_FSW and not g.paper_second_order            # the stage settings are put back
+    assert pr.nu_weight_floor == 0.0 and virtual_control_weight(pr) == pr.weights.w_nu
     assert "AoA continuation" in res.message
     assert res.iterations == len(res.history) > direct.iterations       # the direct attempt is counted
     viol = constraint_violations(pr, res.X, res.U, res.Gamma)
     assert viol["aoa"] <= math.radians(0.1)
     assert res.reintegration_defect < pr.settings.tol_virtual * 10
+
+
+def test_the_rescue_prices_the_virtual_control_above_the_aoa_buffer():
+    pr = _problem(nodes=5)
+    assert pr.weights.w_nu <= pr.settings.stc_buffer_weight              # weight set 1: the two priced alike
+    pr.nu_weight_floor = RESCUE_NU_OVER_STC * pr.settings.stc_buffer_weight
+    assert virtual_control_weight(pr) == pytest.approx(RESCUE_NU_OVER_STC * pr.settings.stc_buffer_weight)
+    pr2 = _problem("LosslessTime2", nodes=5)
+    pr2.nu_weight_floor = 1.0
+    assert virtual_control_weight(pr2) == pr2.weights.w_nu                # a floor never lowers the weight
 
 
 def test_a_converged_cold_solve_is_not_continued_and_warm_solves_never_are():
