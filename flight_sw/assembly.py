@@ -75,7 +75,7 @@ def fsw_params(choices: FswChoices | None = None) -> FswParams:
 
 
 def build_guidance(case: str, nodes: int, aero_aware: bool, scenario=None, vehicle=None, env=None,
-                   throttle_floor: bool = False):
+                   throttle_floor: bool = False, aoa_continuation: bool = False):
     """Guidance problem + SCvx solver of one case.
 
     Parameters
@@ -85,6 +85,8 @@ def build_guidance(case: str, nodes: int, aero_aware: bool, scenario=None, vehic
     aero_aware : Eq. 31 drag coefficient per node from the C_D table
     scenario, vehicle, env : :mod:`gnc.config` records (default: the shipped files)
     throttle_floor : plans respect the engine's deep-throttle floor (:attr:`gnc.config.Guidance.throttle_floor`)
+    aoa_continuation : a failed cold solve is rescued by the AoA continuation (:mod:`gnc.guidance.continuation`);
+        off in flight (``fsw.guidance.aoa_continuation``)
 
     Returns
     -------
@@ -93,7 +95,9 @@ def build_guidance(case: str, nodes: int, aero_aware: bool, scenario=None, vehic
     from gnc.guidance.cases import get_case
     from gnc.guidance.problem import GuidanceProblem
     from gnc.guidance.scvx import SCvxGuidance
-    settings = dataclasses.replace(config.load_guidance(), throttle_floor=bool(throttle_floor))
+    settings = config.load_guidance()
+    settings = dataclasses.replace(settings, throttle_floor=bool(throttle_floor), stc_continuation_ratio=(
+        settings.stc_continuation_ratio if aoa_continuation else 0.0))
     problem = GuidanceProblem(vehicle or config.load_vehicle(), env or config.load_environment(),
                               scenario or config.load_scenario(), settings, get_case(case), int(nodes))
     solver = SCvxGuidance(problem)
@@ -128,7 +132,8 @@ def build_flight_software(choices: FswChoices | None = None, solver=None,
     scenario = g.tuned_scenario(ch.scenario or config.load_scenario())
 
     def guidance_for(case: str, nodes: int = g.nodes):
-        return build_guidance(case, nodes, g.aero_aware, scenario, vehicle, env, throttle_floor=g.throttle_floor)[1]
+        return build_guidance(case, nodes, g.aero_aware, scenario, vehicle, env, throttle_floor=g.throttle_floor,
+                              aoa_continuation=g.aoa_continuation)[1]
 
     if solver is None:
         solver = guidance_for(g.case)

@@ -191,9 +191,10 @@ class FlightSoftware:
         g = self.params.guidance
         pr = getattr(self, "problem", None)
         if pr is None:
-            return build_guidance(case, nodes, g.aero_aware, throttle_floor=g.throttle_floor)[1]
-        return build_guidance(case, nodes, g.aero_aware, pr.scenario, pr.vehicle, pr.env,
-                              throttle_floor=pr.settings.throttle_floor)[1]
+            return build_guidance(case, nodes, g.aero_aware, throttle_floor=g.throttle_floor,
+                                  aoa_continuation=g.aoa_continuation)[1]
+        return build_guidance(case, nodes, g.aero_aware, pr.scenario, pr.vehicle, pr.env, pr.settings.throttle_floor,
+                              g.aoa_continuation)[1]
 
     def step(self, sensor) -> ActuatorCommand:
         """One base tick: run the due tasks on ``sensor``; return the actuator command of this tick.

@@ -80,6 +80,9 @@ class GuidanceParams:
     # every re-plan inside the engine's mode sequence: the floor while lit, explicit coasts where an ignition
     # allows one (flight_sw.engine_plan, issue 13); false: the paper's bounds (or throttle_floor's)
     engine_aware: bool = True
+    # a failed cold solve (initial plan, fallback case) rescued by the AoA continuation of the guidance
+    # (gnc.guidance.continuation): off -- on the closed-loop envelope grid it landed 2 more points and lost 7
+    aoa_continuation: bool = False
 
     def validate(self):
         require(self.nodes >= 3, "nodes: must be >= 3")

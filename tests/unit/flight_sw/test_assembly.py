@@ -72,3 +72,18 @@ def test_scenario_table_names_the_file(tmp_path):
     with pytest.raises(ConfigError, match=r"s\.toml: missing top-level table \[scenario\]"):
         load_scenario_table(f)
     assert load_scenario_table(None) is not None
+
+
+def test_flight_guidance_is_built_without_the_aoa_continuation_unless_asked():
+    from flight_sw.assembly import build_guidance
+    from gnc import config
+    assert load_fsw().guidance.aoa_continuation is False            # the shipped flight setting
+    shipped = config.load_guidance().stc_continuation_ratio
+    assert shipped > 0                                              # ... although the guidance file has it on
+    pr, _ = build_guidance("SCVxTime1", 5, False)
+    assert pr.settings.stc_continuation_ratio == 0.0
+    pr, _ = build_guidance("SCVxTime1", 5, False, aoa_continuation=True)
+    assert pr.settings.stc_continuation_ratio == shipped
+    clk = FakeClock()
+    fsw = build_flight_software(solver=FakeGuidance(clk), clock=clk)
+    assert fsw._same_problem_guidance("LosslessTime1", 5).problem.settings.stc_continuation_ratio == 0.0
