@@ -107,8 +107,7 @@ class SCvxGuidance(ExposedSubproblem):
         return self.problem.settings.algorithm
 
     def _compile_kernels(self) -> None:
-        """Run every numba kernel once so JIT compilation (or cache loading) happens here, before any
-        wall-clock budget starts -- never inside a flight-time guidance call."""
+        """Run every numba kernel once: JIT compilation (or cache loading) never inside a budgeted solve."""
         pr = self.problem
         x0, q0_fixed = pr.initial_state()
         xf = pr.final_state()
@@ -299,8 +298,9 @@ class SCvxGuidance(ExposedSubproblem):
             return self._result("invalid-input", start, None, [], t_start, None)
         ref, spare = self._traj
         X, U, sigma, Gamma = ref.load(*start)
-
         inst = self.instance(q0_fixed)
+        if reference is None:    # a cold solve depends on its inputs alone, never on Clarabel's state (test_backend)
+            inst.solver = None
         L = inst.layout
         ptr = self.algorithm == "ptr"
         paper = self.algorithm == "paper"

@@ -2,6 +2,8 @@
 the paper loop's subproblems solved without iterative refinement are still solved to the interior-point
 tolerance: Solved, feasible to it, and the objective of the refined solve up to what the feasibility tolerance
 is worth under the virtual-control penalty (a defect residual r costs w_nu r)."""
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -74,3 +76,22 @@ def test_buffer_update_hands_clarabel_the_same_numbers():
     via_arrays = inst.solver.solve()
     assert inst.setups == 1 and str(via_buffers.status) == "Solved"
     assert np.array_equal(np.array(via_buffers.x), np.array(via_arrays.x))
+
+
+def test_a_cold_solve_is_the_same_after_other_solves_on_the_same_instance():
+    # Clarabel carries state from one solve to the next through its data updates (without the reset here:
+    # 29 then 28 iterations and plans 51 m apart); a cold solve must not depend on what was solved before
+    base = GuidanceProblem.from_files("LosslessTime2", nodes=15)
+    sc = dataclasses.replace(base.scenario, q_max_pa=3000.0)                 # the flight software's Eq. 10
+    s = dataclasses.replace(base.settings, stc_continuation_ratio=0.0, max_iterations=40)
+    pr = GuidanceProblem(base.vehicle, base.env, sc, s, base.case, 15)
+    g = SCvxGuidance(pr)
+    x0, q0 = pr.initial_state()
+    first = g.solve(x0, q0, budget_s=1e3)
+    other = x0.copy()
+    other[1:4] += (1500.0, 800.0, -600.0)                  # another start, solved in between
+    g.solve(other, q0, budget_s=1e3)
+    again = g.solve(x0, q0, budget_s=1e3)
+    assert again.iterations == first.iterations
+    np.testing.assert_array_equal(again.X, first.X)
+    np.testing.assert_array_equal(again.U, first.U)
