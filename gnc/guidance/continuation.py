@@ -9,11 +9,16 @@ bound), then ``x stc_continuation_ratio`` per stage down to the scenario's ``Q_m
 from the plan of the one before, so every stage starts near a plan that already satisfies most of its AoA
 bounds.  Its stages use the second-order correction (:mod:`.correction`) in the paper loop as well: at the
 minimum radius the re-integrated defects, quadratic in the step and priced at w_nu = 1e5 (weight set 2),
-eat half the predicted gain and the loop crawls (rho ~ 0.47).  The final stage is the scenario's problem
-itself, so a converged result is a solution of Eq. 10 at ``Q_max`` exactly.
+eat half the predicted gain and the loop crawls (rho ~ 0.47).  And the virtual control is priced at least
+``RESCUE_NU_OVER_STC`` times the AoA buffer: in the rescue the dynamics are hard and Eq. 10 soft, so a start
+from which Eq. 10 cannot be met with the dynamics ends on a dynamically feasible plan that exceeds alpha_max
+(reported by the caller, e.g. ``rlv envelope``'s ``aoa_excess_deg``).  The final stage is the scenario's
+problem itself.
 
 A start under ``Q_max`` (the paper's Table 2: Q(x0) = 32.6 kPa, Q_max = 40 kPa) gets no stage: one solve, the
-paper's loop unchanged.  Guarded by ``tests/unit/gnc/guidance/test_continuation.py``.
+paper's loop unchanged.  The flight software builds its guidance without the rescue (``aoa_continuation`` in
+``flight_sw/data/fsw.toml``: its rescued plans flew worse than its LCvx fallback).  Guarded by
+``tests/unit/gnc/guidance/test_continuation.py``.
 """
 from __future__ import annotations
 
@@ -55,7 +60,8 @@ def aoa_stages(problem, x0: np.ndarray) -> tuple[float, ...]:
 def solve_continued(guidance, stages, x0, q0_fixed, budget_s, xf, thrust_schedule):
     """The cold solve at ``Q_max``; if it does not converge, the rescue: ``stages`` (:func:`aoa_stages`) then
     ``Q_max`` again, each stage from the last one's plan, with the second-order correction of
-    :mod:`.correction` in the paper loop too.
+    :mod:`.correction` in the paper loop too and ``w_nu`` at least ``RESCUE_NU_OVER_STC`` times the AoA
+    buffer's price (``GuidanceProblem.nu_weight_floor``, put back to 0 afterwards).
 
     A direct solve that converges is returned as it is (bit for bit the solve without continuation).  The
     wall-clock budget is shared; the result is the rescue's final plan if it converged, else the direct
