@@ -84,13 +84,19 @@ def test_bad_dispersions_file_names_the_field(tmp_path, capsys):
     assert "dispersions.rho_scale.high" in capsys.readouterr().err
 
 
+def _default_sigint():
+    # a shell's background job (`pytest &`) starts with SIGINT ignored and its children inherit that: the
+    # campaign would never see the test's Ctrl-C; the CLI under test gets the disposition of a terminal's job
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(out: Path, runs: int):
     # 1 s a run on 2 workers: after the third run the test has ~5 s to send its signal before the last of the
     # 14 ends (0.25 s and 0.6 s left 1.4 s and 3 s, which a starved test process missed at load 3.4: finished)
     return subprocess.Popen(_cli("--runs", str(runs), "--workers", "2", "--run-function", SYN, "--no-plots",
                                  "--out", str(out)),
                             env=_env(RLV_MC_TEST_SLEEP_S="1.0"), cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, start_new_session=True)
+                            stderr=subprocess.PIPE, start_new_session=True, preexec_fn=_default_sigint)
 
 
 def _wait_for_runs(out: Path, k: int, proc, limit_s=120.0):
