@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from gnc.guidance.problem import dynamic_pressure
+from gnc.guidance.records import history_timing
 
 __all__ = ["aoa_stages", "solve_continued"]
 
@@ -94,7 +95,6 @@ def solve_continued(guidance, stages, x0, q0_fixed, budget_s, xf, thrust_schedul
     finally:
         guidance.q_max_pa, guidance.paper_second_order, pr.nu_weight_floor = q_final, False, 0.0
     best = res if res is not None and res.converged and res_q == q_final else direct
-    timing = {k: sum(getattr(h, f"t_{k}_s") for h in history) for k in ("discretize", "assemble", "solve", "clarabel")}
-    timing["total"] = time.perf_counter() - t_start
+    timing = history_timing(history, t_start)
     return dataclasses.replace(best, iterations=len(history), history=history, timing_s=timing,
                                message=f"{best.message} (AoA continuation: {', '.join(parts)})")

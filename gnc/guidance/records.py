@@ -198,15 +198,16 @@ def make_result(problem, status, msg, traj, history, t_start, defect, per, algor
     else:
         X, U, G, sigma = traj
         t = np.linspace(0.0, sigma, K)
-    timing = {
-        "discretize": sum(h.t_discretize_s for h in history),
-        "assemble": sum(h.t_assemble_s for h in history),
-        "solve": sum(h.t_solve_s for h in history),
-        "clarabel": sum(h.t_clarabel_s for h in history),
-        "total": time.perf_counter() - t_start,
-    }
-    return GuidanceResult(status, msg, problem.case.name, K, t, X, U, G, float(sigma), len(history), history, timing,
-                          defect, per, algorithm)
+    return GuidanceResult(status, msg, problem.case.name, K, t, X, U, G, float(sigma), len(history), history,
+                          history_timing(history, t_start), defect, per, algorithm)
+
+
+def history_timing(history, t_start: float) -> dict:
+    """``GuidanceResult.timing_s`` of a history: the phases summed over its iterations, and the wall time since
+    ``t_start`` (``time.perf_counter``)."""
+    return {"discretize": sum(h.t_discretize_s for h in history), "assemble": sum(h.t_assemble_s for h in history),
+            "solve": sum(h.t_solve_s for h in history), "clarabel": sum(h.t_clarabel_s for h in history),
+            "total": time.perf_counter() - t_start}
 
 
 def snapshot(problem, inst, ws, dx, X, U, sigma, Gamma, x0, xf, q0_fixed, radius, ptr_weight, sig_bounds,

@@ -26,9 +26,9 @@ the nominal weight) and ``tol_sigma`` (relative) -- or, between two plans feasib
 the case's cost, predicted and actual, under ``ptr_tol_cost`` of it (:func:`.trust.stationary_cost`) -- *and*
 the worst re-integrated defect (relative to the problem's scales) under ``tol_virtual``, no node above the Q
 trigger left unbounded.  A stall is never "converged" (``tests/integration/test_guidance_ptr.py``).  Other
-endings: ``max-iterations``, ``budget-exceeded``, ``solver-failed``, ``invalid-input``.  A cold solve from above
-Q_max runs through the AoA continuation of :mod:`.continuation`.  Aero-aware guidance (Eq. 31): ``c_ax`` per node
-is held while the loop converges, then re-evaluated on the plan until it moves by under ``tol_cax``.
+endings: ``max-iterations``, ``budget-exceeded``, ``solver-failed``, ``invalid-input``; a failed cold solve from
+above Q_max is retried by the AoA continuation (:mod:`.continuation`).  Aero-aware guidance (Eq. 31): ``c_ax``
+per node is held while the loop converges, then re-evaluated on the plan until it moves by under ``tol_cax``.
 """
 from __future__ import annotations
 
