@@ -8,7 +8,7 @@ import dataclasses
 from flight_sw.assembly import FswChoices, fsw_params
 from ground_sim.scenario import first_sensor, initial_truth, plant_config
 
-__all__ = ["SimChoices", "plant_setup", "sil_config"]
+__all__ = ["SimChoices", "plant_setup", "sil_config", "warm_up"]
 
 
 @dataclasses.dataclass
@@ -56,4 +56,20 @@ def plant_setup(ch: SimChoices):
     def factory(first_cmd):
         return Plant(initial, plant_cfg, vehicle, t_max_s=cfg.t_max_s, initial_actuators=first_cmd)
 
+    warm_up(factory, 0.5 * vehicle.engine.thrust_max_n)
     return first_sensor(initial), factory, float(base_hz)
+
+
+def warm_up(plant_factory, thrust_n: float, steps: int = 5) -> None:
+    """Step a throw-away plant a few ticks so its numba kernels are compiled (or loaded from the cache) before
+    the node reports ready: the real-time loop must not stall on a compile while the flight's clock runs (a
+    first step of 5 s on a cold cache held mission time near 0 while the harness's wall-clock restart fired;
+    tests/unit/ground_sim/hil/test_hil_setup.py)."""
+    from gnc.interfaces import ActuatorCommand
+    cmd = ActuatorCommand(0.0, thrust_n, 0.0, 0.0, (0.0, 0.0, 0.0, 0.0))
+    plant = plant_factory(cmd)
+    for _ in range(steps):
+        if plant.done:
+            break
+        cmd = dataclasses.replace(cmd, t_s=plant.t_s)
+        plant.step(cmd)

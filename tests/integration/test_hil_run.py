@@ -290,7 +290,8 @@ def test_nodes_stop_cleanly_on_sigterm_and_release_their_ports(tmp_path, which):
 def test_real_fsw_restart_comes_up_cold_and_flies_on_or_goes_safe(tmp_path):
     """The harness SIGKILLs the flight-software process group 3 s into the flight and spawns a new one: the
     old node and its guidance worker are gone, the new node takes the plant's clock from its first sample,
-    runs the initial-plan path from that state and commands the plant again (or is in SAFE with a reason)."""
+    runs the initial-plan path from that state and commands the plant again: on its fresh 6-DoF plan, on the
+    3-DoF fallback plan when that is rejected, or in SAFE with a reason when neither exists."""
     prof = tmp_path / "restart_at_3.toml"
     prof.write_text('[profile]\nname = "restart_at_3"\nseed = 1\n[profile.restart]\nprocess = "fsw"\nat_s = 3.0\n')
     # long enough to see the commands resume: the new process comes up ~2.5 s after the kill and its initial
@@ -313,10 +314,16 @@ def test_real_fsw_restart_comes_up_cold_and_flies_on_or_goes_safe(tmp_path):
     assert fsw["counters"].get("missed_ticks", 0) < 50  # ... without replaying the ticks it never saw
     first = fsw["events"][0]
     assert first["t_s"] == pytest.approx(t_cold) and first["event"] in ("plan-accepted", "plan-rejected")
+    # the initial-plan path's outcome at t_cold (flight_sw/fsw.py): a 6-DoF plan (the case's, or the backup
+    # case's after a rejection), else the 3-DoF LCvx fallback plan, else SAFE with its reason
+    at_cold = [e["event"] for e in fsw["events"] if e["t_s"] == pytest.approx(t_cold)]
     safe = [t for t in fsw["fsw"]["transitions"] if t["to"] == "safe"]
-    if first["event"] == "plan-accepted":              # flies on the fresh plan ...
+    if "plan-accepted" in at_cold:
         assert fsw["fsw"]["transitions"][0]["to"] == "powered_descent" and not safe
-    else:                                              # ... or the defined safe mode, with its reason
+        assert first["event"] == "plan-accepted" or "fallback-guidance" in at_cold
+    elif "fallback-lcvx" in at_cold:
+        assert not safe
+    else:
         assert safe and safe[0]["reason"].startswith("initial plan rejected")
     # the plant applied its safe command while no command came, then fresh commands again
     c = rep["plant_commands"]
