@@ -20,8 +20,13 @@ with ``A = df/dx``, ``B = df/du`` at the propagated state (:func:`gnc.models.dyn
 ``x_bar_{k+1} - x_prop_{k+1}`` measures how far the iterate is from satisfying the nonlinear dynamics.
 
 All ``K - 1`` intervals are integrated in one kernel call, writing into preallocated arrays (a ``Workspace``).
+``states_only`` integrates the state alone (``x_prop``, the defects): the same RK4 sums on the same numbers as
+the full kernel, hence the same bits, at about a tenth of its cost -- for a candidate whose linearisation may
+never be needed (tests/unit/gnc/test_discretize.py).
 """
 from __future__ import annotations
+
+import time
 
 import numpy as np
 from numba import njit
@@ -57,6 +62,8 @@ class Workspace:
         self.f = np.zeros(NX)
         self.u = np.zeros(NU)
         self.wk = np.zeros(N_SCRATCH)
+        # whether A, Bm, Bp, S, z belong to the iterate x_prop was last integrated for (False after states_only)
+        self.sensitivities = False
 
 
 @njit(cache=True)
@@ -149,8 +156,56 @@ def discretize_foh(X, U, sigma, cax, p, n_sub, A_out, Bm_out, Bp_out, S_out, z_o
             z_out[k, i] = acc
 
 
-def discretize(ws: Workspace, X, U, sigma, cax, p, n_sub):
-    """Fill ``ws`` (A, Bm, Bp, S, z, x_prop) for the iterate ``(X, U, sigma)``.
+@njit(cache=True)
+def propagate_foh(X, U, sigma, cax, p, n_sub, xprop_out, scratch, Aj, Bj, f, u, wk):
+    """The state rows of :func:`discretize_foh` alone: ``xprop_out`` (K-1, 14), the same expressions in the same
+    order on the state entries (the state's right-hand side never reads the sensitivities), hence the same bits."""
+    K = X.shape[0]
+    dtau = 1.0 / (K - 1)
+    h = dtau / n_sub
+    y = scratch[0]
+    k1 = scratch[1]
+    k2 = scratch[2]
+    k3 = scratch[3]
+    k4 = scratch[4]
+    tmp = scratch[5]
+    for k in range(K - 1):
+        for i in range(NX):
+            y[i] = X[k, i]
+        for s in range(n_sub):
+            lm0 = 1.0 - s / n_sub
+            lmh = 1.0 - (s + 0.5) / n_sub
+            lm1 = 1.0 - (s + 1.0) / n_sub
+            _state_rhs(y, lm0, 1.0 - lm0, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k1)
+            for i in range(NX):
+                tmp[i] = y[i] + 0.5 * h * k1[i]
+            _state_rhs(tmp, lmh, 1.0 - lmh, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k2)
+            for i in range(NX):
+                tmp[i] = y[i] + 0.5 * h * k2[i]
+            _state_rhs(tmp, lmh, 1.0 - lmh, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k3)
+            for i in range(NX):
+                tmp[i] = y[i] + h * k3[i]
+            _state_rhs(tmp, lm1, 1.0 - lm1, U[k], U[k + 1], cax[k], cax[k + 1], sigma, p, u, f, Aj, Bj, wk, k4)
+            for i in range(NX):
+                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        for i in range(NX):
+            xprop_out[k, i] = y[i]
+
+
+@njit(cache=True)
+def _state_rhs(y, lam_m, lam_p, u_k, u_k1, cax_k, cax_k1, sigma, p, u, f, Aj, Bj, wk, dy):
+    """The state rows of :func:`_aug_rhs`: ``dy[:14] = sigma f(y[:14], u(tau))``."""
+    for i in range(NU):
+        u[i] = lam_m * u_k[i] + lam_p * u_k1[i]
+    cax = lam_m * cax_k + lam_p * cax_k1
+    dynamics_jac_into(y[_OX:_OX + NX], u, cax, p, f, Aj, Bj, False, wk)
+    for i in range(NX):
+        dy[_OX + i] = sigma * f[i]
+
+
+def discretize(ws: Workspace, X, U, sigma, cax, p, n_sub, states_only: bool = False):
+    """Fill ``ws`` (A, Bm, Bp, S, z, x_prop) for the iterate ``(X, U, sigma)``; ``states_only``: ``x_prop``
+    alone (the same bits), ``ws.sensitivities`` then False until a full call.
 
     Inputs are made C-contiguous float64 first: a Fortran-ordered array would make numba compile (seconds)
     a new specialisation in the middle of a flight.
@@ -158,6 +213,18 @@ def discretize(ws: Workspace, X, U, sigma, cax, p, n_sub):
     X = np.ascontiguousarray(X, dtype=np.float64)
     U = np.ascontiguousarray(U, dtype=np.float64)
     cax = np.ascontiguousarray(cax, dtype=np.float64)
-    discretize_foh(X, U, float(sigma), cax, p, int(n_sub), ws.A, ws.Bm, ws.Bp, ws.S, ws.z, ws.x_prop,
-                   ws.scratch, ws.jac_A, ws.jac_B, ws.f, ws.u, ws.wk, NC)
+    if states_only:
+        propagate_foh(X, U, float(sigma), cax, p, int(n_sub), ws.x_prop, ws.scratch, ws.jac_A, ws.jac_B, ws.f,
+                      ws.u, ws.wk)
+    else:
+        discretize_foh(X, U, float(sigma), cax, p, int(n_sub), ws.A, ws.Bm, ws.Bp, ws.S, ws.z, ws.x_prop,
+                       ws.scratch, ws.jac_A, ws.jac_B, ws.f, ws.u, ws.wk, NC)
+    ws.sensitivities = not states_only
     return ws
+
+
+def timed_discretize(ws: Workspace, X, U, sigma, cax, p, n_sub, states_only: bool = False) -> float:
+    """:func:`discretize`, returning its wall time (s)."""
+    t0 = time.perf_counter()
+    discretize(ws, X, U, sigma, cax, p, n_sub, states_only)
+    return time.perf_counter() - t0

@@ -38,7 +38,7 @@ import numpy as np
 
 from gnc.guidance.aoa import aoa_band_linearisation
 from gnc.guidance.correction import SecondOrderCorrection
-from gnc.guidance.discretize import Workspace, discretize
+from gnc.guidance.discretize import Workspace, discretize, timed_discretize
 from gnc.guidance.exposed import ExposedSubproblem
 from gnc.guidance.continuation import aoa_stages, solve_continued
 from gnc.guidance.problem import (GuidanceProblem, aoa_linearisation, objective, objective_model, stc_linearisation,
@@ -113,6 +113,7 @@ class SCvxGuidance(ExposedSubproblem):
         xf = pr.final_state()
         X, U, sigma, Gamma = starting_reference(pr, x0, xf, q0_fixed, None, start="guess")
         discretize(self._ws[1], X, U, sigma, self.cax, pr.params, 1)
+        discretize(self._ws[0], X, U, sigma, self.cax, pr.params, 1, states_only=True)
         self._stc(X, self._stc_h_cand, candidate=True)
         self._assemble(self.instance(q0_fixed), self._ws[1], X, U, sigma, Gamma, x0, xf, 1.0)
 
@@ -308,9 +309,7 @@ class SCvxGuidance(ExposedSubproblem):
         ws_ref, ws_cand = self._ws
         if self.cax_function is not None:
             self.cax[:] = self.cax_function(X)
-        t0 = time.perf_counter()
-        discretize(ws_ref, X, U, sigma, self.cax, pr.params, s.integration_substeps)
-        t_disc = time.perf_counter() - t0
+        t_disc = timed_discretize(ws_ref, X, U, sigma, self.cax, pr.params, s.integration_substeps)
         self._latched[:] = 0.0
         self._active[:] = 0.0
         self._dz_prev[:] = 0.0
@@ -333,6 +332,8 @@ class SCvxGuidance(ExposedSubproblem):
                 np.maximum(self._latched, self._trig, out=self._latched)
                 if history:
                     np.maximum(self._latched, self._trig_cand, out=self._latched)
+            if not ws_ref.sensitivities:   # an accepted candidate integrated states_only (below): its model now
+                t_disc += timed_discretize(ws_ref, X, U, sigma, self.cax, pr.params, s.integration_substeps)
             t0 = time.perf_counter()
             self._assemble(inst, ws_ref, X, U, sigma, Gamma, x0, xf, radius)
             if not paper and L.st.stc:    # the AoA rows may have grown: the reference's merit on the same rows
@@ -372,9 +373,9 @@ class SCvxGuidance(ExposedSubproblem):
                 nu_norm, beta_sum = model_penalties(inst, sub.z)
             # candidate evaluation: discretise there (re-used as the next linearisation if accepted).  The
             # aero-aware c_ax (Eq. 31) stays lagged at the reference during the ratio test, as in the paper.
-            t0 = time.perf_counter()
-            discretize(ws_cand, Xc, Uc, sig_c, self.cax, pr.params, s.integration_substeps)
-            t_disc_c = time.perf_counter() - t0
+            # a step that may end the loop (stationary): the candidate's states alone, its model only if it goes on
+            may_end = stationary(s, ptr, self._step(Xc, Uc, X, U), abs(sig_c - sigma) / max(sigma, 1e-9), radius)
+            t_disc_c = timed_discretize(ws_cand, Xc, Uc, sig_c, self.cax, pr.params, s.integration_substeps, may_end)
             self._stc(Xc, self._stc_h_cand, candidate=True)
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
             if (ptr or self.paper_second_order) and s.ptr_second_order and dmax >= s.tol_virtual and not self.subsolver:
@@ -427,9 +428,7 @@ class SCvxGuidance(ExposedSubproblem):
             if still and (dmax < s.tol_virtual or stalled):
                 if self.cax_function is not None and self._update_cax(X):
                     # Eq. 31: c_ax moved with the converged trajectory -- re-linearise and go on
-                    t0 = time.perf_counter()
-                    discretize(ws_ref, X, U, sigma, self.cax, pr.params, s.integration_substeps)
-                    t_disc = time.perf_counter() - t0
+                    t_disc = timed_discretize(ws_ref, X, U, sigma, self.cax, pr.params, s.integration_substeps)
                     J_ref, cost_ref, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
                     continue
                 status, msg = "converged", (f"converged in {it} iterations" if dmax < s.tol_virtual else

@@ -122,3 +122,27 @@ def test_kernel_equals_the_dense_variational_products(setup):
         np.testing.assert_allclose(ws.Bm[k], M[:, NX:NX + NU], rtol=1e-10, atol=1e-14)
         np.testing.assert_allclose(ws.Bp[k], M[:, NX + NU:NX + 2 * NU], rtol=1e-10, atol=1e-14)
         np.testing.assert_allclose(ws.S[k], M[:, -1], rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("case", ["SCVxTime1", "LosslessTime2"])
+def test_states_only_gives_the_full_kernels_x_prop_to_the_bit(case):
+    # the candidate's states_only integration (gnc.guidance.scvx) must give the very defects of the full kernel
+    pr = GuidanceProblem.from_files(case, nodes=12)
+    x0, q0_fixed = pr.initial_state()
+    X0, U0, sigma0 = cold_guess(x0, pr.final_state(), pr.K, 60.0, 9.80665, 2750.0, q0_fixed, 6e5)
+    rng = np.random.default_rng(3)
+    full, states = Workspace(pr.K), Workspace(pr.K)
+    for t in range(8):
+        X = X0 * (1.0 + 0.01 * t * rng.standard_normal(X0.shape))
+        U = U0 * (1.0 + 0.05 * t * rng.standard_normal(U0.shape)) + 1e4 * rng.standard_normal(U0.shape)
+        X[:, 11:14] = 0.02 * rng.standard_normal((pr.K, 3))
+        cax = 0.8 + 0.1 * rng.random(pr.K)
+        sigma = sigma0 * (1.0 + 0.1 * t)
+        discretize(full, X, U, sigma, cax, pr.params, 10)
+        discretize(states, X, U, sigma, cax, pr.params, 10, states_only=True)
+        assert full.sensitivities and not states.sensitivities
+        assert np.all(np.isfinite(full.x_prop))
+        np.testing.assert_array_equal(states.x_prop, full.x_prop)
+    discretize(states, X, U, sigma, cax, pr.params, 10)
+    assert states.sensitivities
+    np.testing.assert_array_equal(states.A, full.A)
