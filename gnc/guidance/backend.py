@@ -98,6 +98,25 @@ def trust_columns(layout: Layout) -> np.ndarray:
     return np.concatenate([layout.iX.ravel(), layout.iU.ravel(), [layout.isig]]).astype(np.int64)
 
 
+class CscLists:
+    """A CSC matrix as Clarabel's constructor reads it (``data``, ``indices``, ``indptr``, ``shape``), its arrays
+    as Python lists: the bindings convert a numpy array element by element through numpy scalars, a list
+    directly (one set-up of SCVxTime1 K=30, 10.7k entries of A: 3.13 -> 2.63 ms, the same solver to the bit,
+    tests/unit/gnc/guidance/test_backend.py).  The pattern lists are made once, ``data`` at each set-up."""
+
+    has_canonical_format = True      # sorted, no duplicates (checked by Clarabel's bindings)
+
+    def __init__(self, M: sp.csc_matrix):
+        assert M.has_canonical_format
+        self.shape = M.shape
+        self.indices, self.indptr = M.indices.tolist(), M.indptr.tolist()
+        self.data: list = []
+
+    def with_data(self, data: np.ndarray) -> "CscLists":
+        self.data = data.tolist()
+        return self
+
+
 class SolverInstance:
     """Layout + value arrays + the Clarabel solver of one problem structure."""
 
@@ -115,6 +134,7 @@ class SolverInstance:
         else:
             self.P = sp.csc_matrix((L.n, L.n))
         self.ptr_weight = 0.0
+        self._A_lists, self._P_lists = CscLists(self.A), CscLists(self.P)
         self.cones = clarabel_cones(L)
         self.settings = clarabel_settings(problem.settings)
         # views of b: the centre rows of the trust-region cones (Eq. 19), one block of 1 + n rows per node
@@ -147,7 +167,9 @@ class SolverInstance:
             for k, v in ir.items():
                 setattr(self.settings, k, v)
         if self.solver is None or not self.solver.is_data_update_allowed():
-            self.solver = clarabel.DefaultSolver(self.P, self.c, self.A, self.b, self.cones, self.settings)
+            self.solver = clarabel.DefaultSolver(self._P_lists.with_data(self.P.data), self.c.tolist(),
+                                                 self._A_lists.with_data(self.data), self.b.tolist(), self.cones,
+                                                 self.settings)
             self.setups += 1
         elif self.quadratic and self._p_dirty:
             self.solver.update(P=memoryview(self.P.data), q=memoryview(self.c), A=memoryview(self.data),

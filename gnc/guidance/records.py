@@ -98,7 +98,7 @@ def clarabel_subsolution(L: Layout, sol) -> SubSolution:
     """Adapter from a Clarabel solution of our layout; an inaccurate but finite iterate stays usable (the
     loop judges it)."""
     status = str(sol.status)
-    z = np.asarray(sol.x)            # Clarabel hands its solution over as a new list: the one copy per solve
+    z = np.fromiter(sol.x, np.float64, L.n)   # Clarabel hands its solution over as a new list: one copy per solve
     usable = "Solved" in status or (status in INACCURATE and bool(np.all(np.isfinite(z))))
     return SubSolution(
         status, usable, block(z, L.iX), block(z, L.iU), block(z, L.iG) if L.st.lossless else None,

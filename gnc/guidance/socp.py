@@ -425,6 +425,8 @@ def csc_matrix(layout: Layout, data: np.ndarray) -> sp.csc_matrix:
 
 
 def virtual_control(layout: Layout, s_vec: np.ndarray) -> np.ndarray:
-    """The virtual controls nu ((K-1) x 14, scaled) from Clarabel's slack vector ``s`` of a solution."""
+    """The virtual controls nu ((K-1) x 14, scaled) from Clarabel's slack vector ``s`` of a solution (an array
+    or the list Clarabel hands over: its slice is converted alone, 0.4k of the 1.8k entries at K=30)."""
     K = layout.st.K
-    return np.asarray(s_vec)[layout.r_dyn[0]:layout.r_dyn[0] + NX * (K - 1)].reshape(K - 1, NX)
+    r0 = int(layout.r_dyn[0])
+    return np.asarray(s_vec[r0:r0 + NX * (K - 1)], dtype=np.float64).reshape(K - 1, NX)

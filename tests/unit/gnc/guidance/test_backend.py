@@ -95,3 +95,30 @@ def test_a_cold_solve_is_the_same_after_other_solves_on_the_same_instance():
     assert again.iterations == first.iterations
     np.testing.assert_array_equal(again.X, first.X)
     np.testing.assert_array_equal(again.U, first.U)
+
+
+@pytest.mark.parametrize("algorithm", ["paper", "ptr"])
+def test_the_solver_set_up_from_lists_is_the_one_set_up_from_scipy(algorithm):
+    # SolverInstance hands Clarabel's constructor lists (CscLists): the same problem to the bit as the scipy
+    # matrices -- the same solution, iterations and objective
+    import clarabel
+
+    from gnc.guidance.backend import CscLists
+
+    base = GuidanceProblem.from_files("SCVxTime1", nodes=10)
+    pr = GuidanceProblem(base.vehicle, base.env, base.scenario,
+                         dataclasses.replace(base.settings, algorithm=algorithm), base.case, 10)
+    g = SCvxGuidance(pr)
+    x0, q0 = pr.initial_state()
+    inst = g.first_subproblem(x0, q0).instance
+    inst.set_ptr_weight(0.7)
+    ref = clarabel.DefaultSolver(inst.P, inst.c, inst.A, inst.b, inst.cones, inst.settings).solve()
+    lists = clarabel.DefaultSolver(CscLists(inst.P).with_data(inst.P.data), inst.c.tolist(),
+                                   CscLists(inst.A).with_data(inst.data), inst.b.tolist(), inst.cones,
+                                   inst.settings).solve()
+    inst.solver = None
+    for sol in (lists, inst.solve(60.0)):
+        assert str(sol.status) == str(ref.status) == "Solved"
+        assert sol.iterations == ref.iterations and sol.obj_val == ref.obj_val
+        for k in ("x", "s", "z"):
+            assert np.array_equal(np.array(getattr(sol, k)), np.array(getattr(ref, k))), k
