@@ -13,8 +13,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from gnc.guidance.discretize import Workspace
+from gnc.guidance.discretize import Workspace, discretize
 from gnc.guidance.records import SubSolution, TrajectoryBuffer, clarabel_subsolution
+from gnc.guidance.start import model_penalties
 from gnc.models.dynamics import NX
 
 
@@ -33,6 +34,22 @@ class SecondOrderCorrection:
         linearisation_error(ws_ref.A, ws_ref.Bm, ws_ref.Bp, ws_ref.S, ws_ref.z, ws_cand.x_prop, X, U, sigma, self.e)
         write_corrected_offsets(inst.b, inst.layout.r_dyn, ws_ref.z, self.e, dx)
         return clarabel_subsolution(inst.layout, inst.solve(left, tol))
+
+    def corrected(self, g, inst, ws_ref, ws_cand, cand, dmax, tol, left):
+        """The candidate ``cand`` of the loop ``g`` (:class:`gnc.guidance.scvx.SCvxGuidance`) after its
+        correction, with its merit, or None when the correction does not lower the worst defect ``dmax``."""
+        sub = self.solve(inst, ws_ref, ws_cand, cand[0], cand[1], cand[2], g.dx, tol, left)
+        if not sub.usable:
+            return None
+        X, U, sigma, G = g._physical(sub, self.traj)[:4]
+        discretize(self.ws, X, U, sigma, g.cax, g.problem.params, g.problem.settings.integration_substeps)
+        g._stc(X, self.h, candidate=True)
+        merit = g._merit(X, U, sigma, G, self.ws, self.h)
+        if not merit[2] < dmax:
+            g._stc(cand[0], g._stc_h_cand, candidate=True)     # the candidate's own trigger flags back
+            return None
+        g._stc_h_cand[:] = self.h
+        return (X, U, sigma, G) + model_penalties(inst, sub.z), merit
 
     def swap(self, ws_cand, traj_cand):
         """Trade buffers with the loop's candidate: returns the corrected candidate's ``(ws, traj)``."""

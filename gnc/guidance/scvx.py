@@ -50,7 +50,7 @@ from gnc.guidance.socp import write_dynamics, write_linearisations
 from gnc.guidance.thrust_schedule import PROBLEM_SCHEDULE, write_thrust_bounds
 from gnc.guidance.trust import (PTR_RADIUS, PaperRadius, TrustRegionInstance, accept_ptr, alignment, next_weight,
                                 rejection_ending, stationary, stationary_cost, stc_weight, trust_metric,
-                                virtual_control_weight, write_cost)
+                                unit_quaternions_on_infeasible, virtual_control_weight, write_cost)
 from gnc.guidance.validation import guarded_solve
 from gnc.models.dynamics import NU, NX, P_ATM, P_HSCALE, P_P0, P_RHO0
 
@@ -163,6 +163,15 @@ class SCvxGuidance(ExposedSubproblem):
         d_max = float(np.max(np.abs(d, out=self._d_abs)))
         return cost + virtual_control_weight(pr) * float(np.linalg.norm(d)) + stc_pen, cost, d_max
 
+    def _relinearise(self, X, U, sigma, Gamma, ws, moved: bool):
+        """``(t_disc, J, cost, worst defect)`` about a changed reference (``moved``: its states, so Eq. 17 too)."""
+        t0 = time.perf_counter()
+        discretize(ws, X, U, sigma, self.cax, self.problem.params, self.problem.settings.integration_substeps)
+        t_disc = time.perf_counter() - t0
+        if moved:
+            self._stc(X, self._stc_h)
+        return (t_disc, *self._merit(X, U, sigma, Gamma, ws, self._stc_h))
+
     def _stc_violation(self, h_stc) -> float:
         return float(np.max(h_stc)) if self.problem.settings.stc_enable else 0.0
 
@@ -191,23 +200,6 @@ class SCvxGuidance(ExposedSubproblem):
         np.sqrt(np.add.reduce(np.multiply(dX, dX, out=dX), axis=1, out=nx), out=nx)
         np.sqrt(np.add.reduce(np.multiply(dU, dU, out=dU), axis=1, out=nu), out=nu)
         return float(np.max(np.add(nx, nu, out=nx)))
-
-    def _second_order(self, inst, ws_ref, ws_cand, cand, dmax, tol, left):
-        """The candidate ``cand`` after its second-order correction (:class:`.correction.SecondOrderCorrection`)
-        with its merit, or None when the correction does not lower the worst defect ``dmax``."""
-        soc = self._soc
-        sub = soc.solve(inst, ws_ref, ws_cand, cand[0], cand[1], cand[2], self.dx, tol, left)
-        if not sub.usable:
-            return None
-        X, U, sigma, G = self._physical(sub, soc.traj)[:4]
-        discretize(soc.ws, X, U, sigma, self.cax, self.problem.params, self.problem.settings.integration_substeps)
-        self._stc(X, soc.h, candidate=True)
-        merit = self._merit(X, U, sigma, G, soc.ws, soc.h)
-        if not merit[2] < dmax:
-            self._stc(cand[0], self._stc_h_cand, candidate=True)     # the candidate's own trigger flags back
-            return None
-        self._stc_h_cand[:] = soc.h
-        return (X, U, sigma, G) + model_penalties(inst, sub.z), merit
 
     def _update_cax(self, X) -> bool:
         """Re-evaluate Eq. 31 on ``X``; True if any node's c_ax moved by more than ``tol_cax``."""
@@ -362,6 +354,9 @@ class SCvxGuidance(ExposedSubproblem):
                 if retry is not None:
                     radius = retry
                     continue
+                if unit_quaternions_on_infeasible(X, sstat):       # the same radius about the repaired reference
+                    t_disc, J_ref, cost_ref, d_ref = self._relinearise(X, U, sigma, Gamma, ws_ref, True)
+                    continue
                 if "MaxTime" in sstat:
                     status, msg = "budget-exceeded", "wall-clock budget used up inside the solver"
                 else:
@@ -379,7 +374,7 @@ class SCvxGuidance(ExposedSubproblem):
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
             if (ptr or self.paper_second_order) and s.ptr_second_order and dmax >= s.tol_virtual and not self.subsolver:
                 t0 = time.perf_counter()
-                soc = self._second_order(inst, ws_ref, ws_cand, (Xc, Uc, sig_c), dmax, tol,
+                soc = self._soc.corrected(self, inst, ws_ref, ws_cand, (Xc, Uc, sig_c), dmax, tol,
                                          budget - (time.perf_counter() - t_start))
                 t_sol += time.perf_counter() - t0
                 if soc is not None:       # the corrected candidate replaces it (buffers swapped)
@@ -427,10 +422,7 @@ class SCvxGuidance(ExposedSubproblem):
             if still and (dmax < s.tol_virtual or stalled):
                 if self.cax_function is not None and self._update_cax(X):
                     # Eq. 31: c_ax moved with the converged trajectory -- re-linearise and go on
-                    t0 = time.perf_counter()
-                    discretize(ws_ref, X, U, sigma, self.cax, pr.params, s.integration_substeps)
-                    t_disc = time.perf_counter() - t0
-                    J_ref, cost_ref, d_ref = self._merit(X, U, sigma, Gamma, ws_ref, self._stc_h)
+                    t_disc, J_ref, cost_ref, d_ref = self._relinearise(X, U, sigma, Gamma, ws_ref, False)
                     continue
                 status, msg = "converged", (f"converged in {it} iterations" if dmax < s.tol_virtual else
                                             f"converged in {it} iterations (defects stalled at {dmax:.1e})")

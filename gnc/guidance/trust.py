@@ -166,6 +166,29 @@ class PaperRadius:
         return radius
 
 
+# a reference whose quaternions are this far from unit norm is repaired when its subproblem is infeasible
+QUATERNION_NORM_REPAIR = 1.0e-6
+
+
+def unit_quaternions_on_infeasible(X: np.ndarray, status: str) -> bool:
+    """Normalise the reference's quaternions in place when its subproblem came back infeasible and some
+    ``| |q_k| - 1 |`` exceeds :data:`QUATERNION_NORM_REPAIR`; True if it did (re-linearise and solve again).
+
+    Eq. 16 holds ``|q| = 1`` only to first order: a candidate accepted after a long step has ``|q_k|^2 =
+    1 + |dq_k|^2`` (1.36 after a step of 0.93, measured on envelope points).  About that reference the
+    linearised norm ``q_hat_ref . q = 1`` lies ``|q_ref| - 1`` away from it, farther than a shrunk radius
+    reaches, and the subproblem is infeasible.  Converging solves never come here, so they are unchanged.
+    Guarded by ``tests/unit/gnc/guidance/test_trust.py``."""
+    if "Infeasible" not in status:
+        return False
+    q = X[:, I_Q:I_Q + 4]
+    n = np.sqrt(np.sum(q * q, axis=1))
+    if not (np.all(np.isfinite(n)) and np.all(n > 0.0)) or np.max(np.abs(n - 1.0)) <= QUATERNION_NORM_REPAIR:
+        return False
+    q /= n[:, None]
+    return True
+
+
 def rejection_ending(s, ptr: bool, it: int, radius_used: float, r_min: float, d_ref: float):
     """``(status, message)`` when a rejected candidate ends the loop, else None: PTR at its stiffest weight; the
     paper loop at its minimum radius (the same subproblem would come back), "converged" there only under its

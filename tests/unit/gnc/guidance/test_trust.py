@@ -114,3 +114,42 @@ def test_weight_relaxes_on_steps_at_the_noise_floor_of_the_solve():
     from gnc.guidance.trust import stationary
     assert not stationary(s, True, step_noise(w, tol), 0.0, w)
     assert stationary(s, True, step_noise(s.ptr_weight, tol) / 10, 0.0, s.ptr_weight)
+
+
+# --------------------------------------------------------------------- infeasible subproblem: quaternion repair
+def test_unit_quaternions_repair_only_an_infeasible_subproblem_about_a_non_unit_reference():
+    from gnc.guidance.trust import QUATERNION_NORM_REPAIR, unit_quaternions_on_infeasible
+    from gnc.models.dynamics import I_Q
+    X = np.zeros((5, NX))
+    X[:, I_Q + 3] = 1.0
+    X[2, I_Q:I_Q + 4] = [0.5, 0.0, 0.0, 1.25]                      # |q| = 1.346 after a long accepted step
+    before = X.copy()
+    assert not unit_quaternions_on_infeasible(X, "Solved") and np.array_equal(X, before)
+    assert unit_quaternions_on_infeasible(X, "PrimalInfeasible")
+    assert np.allclose(np.linalg.norm(X[:, I_Q:I_Q + 4], axis=1), 1.0)
+    assert np.allclose(X[2, I_Q:I_Q + 4], before[2, I_Q:I_Q + 4] / np.linalg.norm(before[2, I_Q:I_Q + 4]))
+    assert np.array_equal(np.delete(X, np.s_[I_Q:I_Q + 4], axis=1), np.delete(before, np.s_[I_Q:I_Q + 4], axis=1))
+    assert not unit_quaternions_on_infeasible(X, "PrimalInfeasible")   # unit already: the loop then ends
+    X[1, I_Q + 3] = 1.0 + 0.5 * QUATERNION_NORM_REPAIR
+    assert not unit_quaternions_on_infeasible(X, "AlmostPrimalInfeasible")
+
+
+def test_paper_loop_repairs_a_reference_whose_quaternion_norm_makes_the_subproblem_infeasible():
+    """A reference with |q_k| = 1.09 at every free node (inside the input check's 0.1) and a hard radius of 0.05
+    (scaled): Eq. 16 about it (``q_hat . q = 1``) lies 0.09 away, beyond the radius, and the first subproblem is
+    infeasible.  The loop normalises the reference and goes on from it (the old loop ended "solver-failed")."""
+    from gnc.models.dynamics import I_Q
+    pr = GuidanceProblem.from_files("SCVxTime1", nodes=10)
+    pr = GuidanceProblem(pr.vehicle, pr.env, pr.scenario, dataclasses.replace(pr.settings, trust_radius_warm=0.05),
+                         pr.case, pr.K)
+    g = SCvxGuidance(pr)
+    x0, q0 = pr.initial_state()
+    cold = g.solve(x0, q0)
+    assert cold.converged
+    X = cold.X.copy()
+    X[1:, I_Q:I_Q + 4] *= 1.09
+    res = g.solve(x0, q0, reference=(X, cold.U, cold.sigma_s))
+    assert "Infeasible" in res.history[0].solver_status
+    assert res.status != "solver-failed" and res.history[1].solver_status == "Solved"
+    assert res.converged
+    assert np.allclose(np.linalg.norm(res.X[:, I_Q:I_Q + 4], axis=1), 1.0, atol=1e-3)
