@@ -368,8 +368,9 @@ class SCvxGuidance(ExposedSubproblem):
                 nu_norm, beta_sum = model_penalties(inst, sub.z)
             # candidate evaluation: discretise there (re-used as the next linearisation if accepted).  The
             # aero-aware c_ax (Eq. 31) stays lagged at the reference during the ratio test, as in the paper.
+            step, dsig = self._step(Xc, Uc, X, U), abs(sig_c - sigma) / max(sigma, 1e-9)
             # a step that may end the loop (stationary): the candidate's states alone, its model only if it goes on
-            may_end = stationary(s, ptr, self._step(Xc, Uc, X, U), abs(sig_c - sigma) / max(sigma, 1e-9), radius)
+            may_end = stationary(s, ptr, step, dsig, radius)
             t_disc_c = timed_discretize(ws_cand, Xc, Uc, sig_c, self.cax, pr.params, s.integration_substeps, may_end)
             self._stc(Xc, self._stc_h_cand, candidate=True)
             J_c, cost_c, dmax = self._merit(Xc, Uc, sig_c, Gc, ws_cand, self._stc_h_cand)
@@ -381,13 +382,12 @@ class SCvxGuidance(ExposedSubproblem):
                 if soc is not None:       # the corrected candidate replaces it (buffers swapped)
                     (Xc, Uc, sig_c, Gc, nu_norm, beta_sum), (J_c, cost_c, dmax) = soc
                     ws_cand, spare = self._soc.swap(ws_cand, spare)
+                    step, dsig = self._step(Xc, Uc, X, U), abs(sig_c - sigma) / max(sigma, 1e-9)
             model_c = objective_model(pr, Xc, Uc, sig_c, Gc, sigma, usage(pr, U, Gamma))
             L_c = model_c + virtual_control_weight(pr) * nu_norm + stc_weight(pr) * beta_sum * L.st.stc
             pred = J_ref - L_c
             actual = J_ref - J_c
             rho = actual / pred if abs(pred) > 1e-12 else (1.0 if actual >= -1e-12 else -1.0)
-            step = self._step(Xc, Uc, X, U)
-            dsig = abs(sig_c - sigma) / max(sigma, 1e-9)
             if ptr:
                 accepted, fidelity = accept_ptr(s, dmax, nu_norm, step, d_ref)
             else:
