@@ -22,6 +22,10 @@ with gains interpolated in altitude,
 
     alpha_cmd = Kp(h) e + Ki(h) int e dt + Kd(h) (omega_ref - omega),    M_cmd = J_N(m) alpha_cmd - M_aero,model
 
+(the rate error clipped at ``+-max(rate_error_limit_rad_s, |omega|)``,
+:func:`gnc.control.law_stages.clipped_rate_error`: a reference rate's kick is bounded, the body's own rate is
+always damped in full -- clipped, a large error drove the body past the rate its saturated gimbal could stop)
+
 (anti-windup: the integrator stops while the allocator reports the axis unmet and the error pushes further,
 and is clamped; when the current authority ``(l T sin(delta_max) + |E_fin| delta_fin) / J_N`` is short of
 ``Kp * authority_error_rad`` -- the design tool's own bandwidth rule -- the gains are scaled in frequency,
@@ -43,9 +47,9 @@ from gnc.config import Environment, Vehicle
 from gnc.control import allocation as al
 from gnc.control.demand import hold_demand, plan_demand, vector_demand
 from gnc.control.engine_switch import IgnitionManager, floor_net_n, planned_coast_s
-from gnc.control.law_stages import (aero_moment_feedforward, attitude_error, gain_lookup, mass_properties,
-                                    pitch_yaw_authority, prefilter_direction, scheduled_gains, thrust_magnitude,
-                                    tilt_cone, update_integrators)
+from gnc.control.law_stages import (aero_moment_feedforward, attitude_error, clipped_rate_error, gain_lookup,
+                                    mass_properties, pitch_yaw_authority, prefilter_direction, scheduled_gains,
+                                    thrust_magnitude, tilt_cone, update_integrators)
 from gnc.control.layout import (CMD_TVAC, CP_AERO_FF, CP_AMAX, CP_CAX, CP_COS_TILT, CP_DIR_RATE, CP_EREF,
                                 CP_FIN_R, CP_FIN_S, CP_FIN_X, CP_ILIM, CP_KR, CP_KROLL, CP_KV,
                                 CP_SMIN, CP_TAN_TRACK, CP_TMAX, CP_TMIN, CP_TRACK, CP_TVMIN, CP_WERR, DM_BLEND,
@@ -95,11 +99,10 @@ def control_law(sens, dm, p, cp, h_pts, G, mach_tab, cn_tab, lim, mem, dt, out, 
     dx, dy, dz = tilt_cone(dx, dy, dz, cp[CP_COS_TILT])
     dx, dy, dz = prefilter_direction(dx, dy, dz, mem, min(cp[CP_DIR_RATE], 0.5 * a_max) * dt)
     e_pitch, e_yaw = attitude_error(c, dx, dy, dz)
-    # ---- reference rate in body axes, clipped rate errors
+    # ---- reference rate in body axes, rate errors (a reference rate's kick clipped, the body's rate damped in full)
     wr = dm[DM_WREF:DM_WREF + 3]
-    wl = cp[CP_WERR]
-    rey = min(wl, max(-wl, c[1] * wr[0] + c[4] * wr[1] + c[7] * wr[2] - w[1]))
-    rez = min(wl, max(-wl, c[2] * wr[0] + c[5] * wr[1] + c[8] * wr[2] - w[2]))
+    rey = clipped_rate_error(c[1] * wr[0] + c[4] * wr[1] + c[7] * wr[2], w[1], cp[CP_WERR])
+    rez = clipped_rate_error(c[2] * wr[0] + c[5] * wr[1] + c[8] * wr[2], w[2], cp[CP_WERR])
     # ---- PID (angular-acceleration form), roll damper, aero feedforward, allocation
     g = mem[MEM_G:MEM_G + 6]
     scheduled_gains(h, h_pts, G, a_max, cp, g)

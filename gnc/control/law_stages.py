@@ -15,7 +15,7 @@ from gnc.models.dynamics import P_DJA_DM, P_DJN_DM, P_DXCG_DM, P_JA_DRY, P_JN_DR
 
 __all__ = ["gain_lookup", "mass_properties", "thrust_magnitude", "pitch_yaw_authority", "tilt_cone",
            "prefilter_direction", "attitude_error", "scheduled_gains", "aero_moment_feedforward",
-           "update_integrators"]
+           "update_integrators", "clipped_rate_error"]
 
 
 @njit(cache=True)
@@ -118,6 +118,17 @@ def attitude_error(c, dx, dy, dz):
         ex = ey = ez = 0.0
     # e_B = C^T e_I (columns of C are body axes in I)
     return c[1] * ex + c[4] * ey + c[7] * ez, c[2] * ex + c[5] * ey + c[8] * ez
+
+
+@njit(cache=True)
+def clipped_rate_error(w_ref, w, limit):
+    """The D term's rate error ``w_ref - w`` (rad/s) clipped at ``+-max(limit, |w|)``: the clip bounds the kick
+    of a reference rate, never the damping of the body's own rate.  Clipped at ``limit`` alone, the damping of
+    a body turning faster than it stops growing while the P term of a large error does not: the saturated loop
+    swings past its reference further each time (envelope point 37 lost control so, at 60 deg/s;
+    tests/unit/gnc/control/test_control_pid.py)."""
+    lim = max(limit, abs(w))
+    return min(lim, max(-lim, w_ref - w))
 
 
 @njit(cache=True)

@@ -66,7 +66,7 @@ class Pid:
     integrator_limit_rad_s: float = 0.3    # |int e dt| cap (rad s)
     aero_feedforward: bool = True          # cancel the on-board model's aero moment (Eq. 15)
     roll_damper_per_s: float = 1.5         # roll damper: M_x = -k J_A omega_x (fins only)
-    rate_error_limit_rad_s: float = 0.4    # |omega_ref - omega| used by the D term is clipped here
+    rate_error_limit_rad_s: float = 0.4    # omega_ref - omega of the D term clipped at +-max(this, |omega|)
     tilt_max_deg: float = 75.0             # x_B reference direction kept within this tilt (Eq. 7)
     reference_rate_max_deg_s: float = 20.0 # the x_B reference turns at most this fast (prefilter)
     bandwidth_scale_min: float = 0.3       # floor of the run-time bandwidth scaling (low authority)

@@ -9,6 +9,7 @@ from hypothesis import given, settings, strategies as st
 from gnc.config import load_environment, load_vehicle
 from gnc.control import allocation as al
 from gnc.control.controller import NCMD, TEL_NAMES, Controller, gain_lookup
+from gnc.control.law_stages import clipped_rate_error
 from gnc.control.params import GainTable, load_control, load_gains
 from gnc.frames import dcm_IB, quat_from_axis_angle, quat_mul
 from gnc.models.atmosphere import us76
@@ -223,3 +224,34 @@ def test_the_engine_switch_decides_lit_or_off_and_lit_is_at_least_the_floor():
 
 
 
+
+
+def test_damping_brakes_the_whole_body_rate_beyond_the_rate_error_limit():
+    # the clip of the rate error bounds a reference rate's kick, never the damping of the body's own rate
+    wl = CTL.pid.rate_error_limit_rad_s
+    assert clipped_rate_error(0.0, 2.0 * wl, wl) == -2.0 * wl          # the body's rate: damped in full
+    assert clipped_rate_error(3.0 * wl, 0.0, wl) == wl                 # a reference rate: kick clipped
+    assert clipped_rate_error(3.0 * wl, -0.5 * wl, wl) == wl
+    assert clipped_rate_error(-2.0 * wl, 2.0 * wl, wl) == -2.0 * wl    # both: clipped at the body's rate
+    # in the control law: a body turning at twice the limit with no attitude error is braked by kd times its
+    # whole rate, as one turning at half the limit is by kd times its rate (the same J_N in both)
+    ctl = Controller(VEH, ENV, CTL, GAINS, 0.01)
+    ctl.tick_hold(sensor(w=(0.0, 2.0 * wl, 0.0)), 400e3)
+    fast = ctl.tel[TEL["My_cmd"]] / (-ctl.tel[TEL["kd"]] * 2.0 * wl)
+    ctl.reset()
+    ctl.tick_hold(sensor(w=(0.0, 0.5 * wl, 0.0)), 400e3)
+    slow = ctl.tel[TEL["My_cmd"]] / (-ctl.tel[TEL["kd"]] * 0.5 * wl)
+    assert fast == pytest.approx(slow, rel=1e-9)
+
+
+def test_large_attitude_error_at_low_thrust_settles_without_growing_swings():
+    # envelope point 37 (main 9ff0faf): the off-pad law at 160 kN net, gimbal saturated, swung the body +-30 deg
+    # with rates growing to 55 deg/s -- the rate-error clip capped the damping at kd * 0.4 rad/s, so a large error
+    # drove the body past the rate it could stop -- and lost control.  Here: 30 deg off, turning away at
+    # 0.6 rad/s (clipped damping: still swinging 42 deg after 4 s and 11 deg in the last 3 s)
+    ctl = Controller(VEH, ENV, CTL, GAINS, 0.01)
+    s = sensor(m=9200.0, r=(200.0, 0, 0), q=quat_from_axis_angle([0, 1, 0], math.radians(30.0)), w=(0, 0.6, 0))
+    plant = RigidBodyDouble(s, T_net=160e3)
+    h = fly(ctl, plant, 160e3, 12.0)
+    assert np.max(h[400:, 0]) < 20.0                       # the swing after 4 s is damped
+    assert np.max(h[-300:, 0]) < 1.0                       # upright within 1 deg over the last 3 s
