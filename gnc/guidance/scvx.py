@@ -166,9 +166,8 @@ class SCvxGuidance(ExposedSubproblem):
 
     def _relinearise(self, X, U, sigma, Gamma, ws, moved: bool):
         """``(t_disc, J, cost, worst defect)`` about a changed reference (``moved``: its states, so Eq. 17 too)."""
-        t0 = time.perf_counter()
-        discretize(ws, X, U, sigma, self.cax, self.problem.params, self.problem.settings.integration_substeps)
-        t_disc = time.perf_counter() - t0
+        t_disc = timed_discretize(ws, X, U, sigma, self.cax, self.problem.params,
+                                  self.problem.settings.integration_substeps)
         if moved:
             self._stc(X, self._stc_h)
         return (t_disc, *self._merit(X, U, sigma, Gamma, ws, self._stc_h))
